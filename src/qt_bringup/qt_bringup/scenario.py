@@ -20,7 +20,7 @@ NODES = {
     'replanner': ('qt_planner', 'replanner'),
 }
 FIELDS = {'description', 'duration', 'seed', 'vehicle', 'control_rate', 'initial_state',
-          'setpoints', 'events', 'target', 'wind', 'sensors', 'nodes', 'success'}
+          'setpoints', 'path', 'events', 'target', 'wind', 'sensors', 'nodes', 'success'}
 CRITERIA = {'no_crash', 'max_position_error'}
 
 
@@ -80,6 +80,7 @@ def load_scenario(name_or_path):
             'control_rate': float(_number(data, 'control_rate', 500.0, 10.0, 2000.0)),
             'initial_state': dict(data.get('initial_state') or {}),
             'setpoints': [list(map(float, row)) for row in data.get('setpoints') or []],
+            'path': data.get('path'),
             'events': list(data.get('events') or []),
             'target': data.get('target'),
             'wind': list(data.get('wind') or []),
@@ -108,6 +109,7 @@ def node_parameters(scenario, realtime=False):
     """
     common = {'vehicle': scenario['vehicle'], 'control_rate': scenario['control_rate']}
     initial = scenario['initial_state']
+    path = yaml.safe_dump(scenario['path']) if scenario['path'] else ''
     generated = {
         'plant': {'duration': scenario['duration'], 'autostart': False,
                   'lockstep': not realtime,
@@ -118,12 +120,13 @@ def node_parameters(scenario, realtime=False):
                   'seed': scenario['seed'],
                   'wind': yaml.safe_dump(scenario['wind']),
                   'sensors': yaml.safe_dump(scenario['sensors'])},
-        'reference': {'setpoints': [v for row in scenario['setpoints'] for v in row]},
+        'reference': {'setpoints': [v for row in scenario['setpoints'] for v in row],
+                      'path': path},
         'controller': {'lockstep': not realtime},
         'allocator': {},
         'observer': {'lockstep': not realtime},
         'tracker': {'lockstep': not realtime},
-        'replanner': {'lockstep': not realtime},
+        'replanner': {'lockstep': not realtime, 'path': path},
     }
     parameters = {}
     for node, overrides in scenario['nodes'].items():

@@ -11,3 +11,12 @@ uint8 mode
 bool compensation_enabled         # the allocator may add u_zeta
 float64[4] rotor_effectiveness    # 1 - LoE per rotor, as the allocator should assume
 string reason                     # why the mode was entered
+
+# The reference the controller must fly instead of its nominal one (override = true in every
+# emergency mode; false in SAFE, where the nominal reference stands).
+bool override
+geometry_msgs/Vector3 position    # [m] set-point in map (landing: the descending set-point)
+geometry_msgs/Vector3 velocity    # [m/s] feed-forward (landing: (0, 0, -descent_rate))
+bool yaw_rate_mode                # yaw given up: track yaw_rate, not a heading
+float64 yaw_rate                  # [rad/s] psi_dot_d
+bool motors_off                   # LANDED: the controller stops the motors

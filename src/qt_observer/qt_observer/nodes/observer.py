@@ -322,6 +322,14 @@ class Observer(LockstepNode, Node):
         sup.rotor_effectiveness = [float(e) for e in (
             decision.rotor_effectiveness if decision is not None else (1.0,) * MOTOR_COUNT)]
         sup.reason = decision.reason if decision is not None else 'start'
+        override = decision.reference if decision is not None else None
+        if override is not None:
+            sup.override = True
+            sup.position.x, sup.position.y, sup.position.z = override.position
+            sup.velocity.x, sup.velocity.y, sup.velocity.z = override.velocity
+            sup.yaw_rate_mode = override.yaw_rate_mode
+            sup.yaw_rate = float(override.yaw_rate)
+            sup.motors_off = mode == SupervisorState.MODE_LANDED
         self.state_pub.publish(sup)
 
 

@@ -1,8 +1,11 @@
-"""The ``reference`` node: publishes the scenario's set-points on ``reference``.
+"""The ``reference`` node: publishes the scenario's set-points, then its path, on ``reference``.
 
-Triggered by ``odom`` stamped t_k, it publishes the set-point in force at t_k every
-``period_steps`` steps, stamped t_k (zero velocity, acceleration and jerk).
+Triggered by ``odom`` stamped t_k, it publishes every ``period_steps`` steps, stamped t_k, the
+set-point in force at t_k (zero velocity, acceleration and jerk) or, once the optional
+``path`` (YAML text of qt_planner.paths.path_from_config: circle, helix, vertical_helix) has
+started, the path's position, velocity, acceleration, yaw and yaw rate at t_k.
 """
+import yaml
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
@@ -12,7 +15,10 @@ from qt_common.lockstep import step_period_ns
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare
 from qt_msgs.msg import TrajectorySetpoint
+from qt_planner.paths import PathPoint, path_from_config
 from qt_planner.setpoints import SetpointSequence
+
+ZERO = (0.0, 0.0, 0.0)
 
 
 class ReferencePublisher(Node):
@@ -27,6 +33,12 @@ class ReferencePublisher(Node):
             self.sequence = SetpointSequence.from_flat(values)
         except ValueError as error:
             raise ParameterError(f"reference: parameter 'setpoints' is invalid: {error}")
+        text = declare(self, 'path', '', 'path after the set-points (YAML, qt_planner.paths); '
+                       "'' for none")
+        try:
+            self.path = path_from_config(yaml.safe_load(text)) if text.strip() else None
+        except (ValueError, yaml.YAMLError) as error:
+            raise ParameterError(f"reference: parameter 'path' is invalid: {error}")
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         self.period = declare(self, 'period_steps', 1,
                               'publish every this many control steps', 'steps', 1, 10000)
@@ -40,13 +52,26 @@ class ReferencePublisher(Node):
         if stamp == self.last_stamp or round(stamp / self.step_ns) % self.period:
             return
         self.last_stamp = stamp
-        position, yaw = self.sequence.at(stamp / 1e9)
+        self.publisher.publish(self.setpoint(odom.header.stamp, stamp / 1e9))
+
+    def point(self, t):
+        """The :class:`PathPoint` in force at ``t`` [s]: the path once started, else a set-point."""
+        if self.path is not None and t >= self.path.start:
+            return self.path.at(t)
+        position, yaw = self.sequence.at(t)
+        return PathPoint(position, ZERO, ZERO, yaw, 0.0)
+
+    def setpoint(self, stamp, t):
+        point = self.point(t)
         msg = TrajectorySetpoint()
-        msg.header.stamp = odom.header.stamp
+        msg.header.stamp = stamp
         msg.header.frame_id = WORLD_FRAME
-        msg.position.x, msg.position.y, msg.position.z = position
-        msg.yaw = yaw
-        self.publisher.publish(msg)
+        msg.position.x, msg.position.y, msg.position.z = point.position
+        msg.velocity.x, msg.velocity.y, msg.velocity.z = point.velocity
+        msg.acceleration.x, msg.acceleration.y, msg.acceleration.z = point.acceleration
+        msg.yaw = point.yaw
+        msg.yaw_rate = point.yaw_rate
+        return msg
 
 
 main = main_for(ReferencePublisher)
