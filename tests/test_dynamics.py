@@ -21,6 +21,11 @@ def params(request):
     return load_vehicle(request.param)
 
 
+def undamped(params):
+    """The vehicle without rotational drag: the rigid body alone."""
+    return dataclasses.replace(params, rotational_drag=(0.0, 0.0, 0.0))
+
+
 def hover_speeds(params):
     """Rotor speeds [rad/s] at the hover command."""
     return commanded_rotor_speeds(params, (params.hover_command,) * 4)
@@ -43,8 +48,8 @@ def test_torque_free_spin_conserves_momentum_and_energy(params):
     """Given rotors off, no ground and a spin about a non-principal axis,
     When RK4 integrates 10 s at dt = 1e-3 s,
     Then the world-frame angular momentum R J Omega and the rotational energy
-    1/2 Omega^T J Omega drift by less than 1e-6 (relative)."""
-    sim = Quadrotor(params, position=(0.0, 0.0, 100.0), ground=False)
+    1/2 Omega^T J Omega drift by less than 1e-6 (relative) (rotational drag off)."""
+    sim = Quadrotor(undamped(params), position=(0.0, 0.0, 100.0), ground=False)
     sim.set_state(quaternion=quaternion_from_euler(0.3, -0.2, 1.0),
                   angular_velocity=(2.0, -1.0, 3.0))
     J = np.diag(sim.inertia)
@@ -68,17 +73,32 @@ def test_torque_free_spin_conserves_momentum_and_energy(params):
 def test_quaternion_kinematics_sign(params):
     """Given a body roll rate of +0.5 rad/s (then a yaw rate of +0.5 rad/s), rotors off,
     When 1 s is integrated,
-    Then roll (then yaw) is +0.5 rad: q_dot = +1/2 q (x) [0, Omega] (ERRATA (2.51))."""
+    Then roll (then yaw) is +0.5 rad: q_dot = +1/2 q (x) [0, Omega] (ERRATA (2.51))
+    (rotational drag off)."""
     for axis in (0, 2):
         rate = [0.0, 0.0, 0.0]
         rate[axis] = 0.5
-        sim = Quadrotor(params, position=(0.0, 0.0, 100.0), ground=False)
+        sim = Quadrotor(undamped(params), position=(0.0, 0.0, 100.0), ground=False)
         sim.set_state(angular_velocity=rate)
         run(sim, 1.0, (0.0,) * 4)
         angles = euler_from_quaternion(sim.quaternion)
         expected = [0.0, 0.0, 0.0]
         expected[axis] = 0.5
         assert angles == pytest.approx(expected, abs=1e-12)
+
+
+def test_rotational_drag_damps_a_spin_with_time_constant_jz_over_gamma(params):
+    """Given a pure yaw spin r0 (rotors off, no ground) on a vehicle with yaw damping gamma,
+    the yaw rate decays as r0 exp(-t gamma / J_z); so a constant yaw torque tau settles the
+    spin at tau / gamma instead of spinning it up for ever."""
+    gamma = params.rotational_drag[2]
+    assert gamma > 0
+    sim = Quadrotor(params, position=(0.0, 0.0, 100.0), ground=False)
+    sim.set_state(angular_velocity=(0.0, 0.0, 10.0))
+    time_constant = params.inertia[2] / gamma
+    run(sim, round(time_constant, 3), (0.0,) * 4)
+    expected = 10.0 * math.exp(-round(time_constant, 3) / time_constant)
+    assert sim.angular_velocity[2] == pytest.approx(expected, rel=1e-6)
 
 
 def test_hover_holds_equilibrium(params):

@@ -50,6 +50,20 @@ def test_yaw_error_is_wrapped():
     assert abs(output.torque[2]) < VEHICLE.inertia[2] * 9.0 * np.radians(3)
 
 
+@pytest.mark.parametrize('rate, wanted, sign', [(0.0, 10.0, +1), (12.0, 10.0, -1),
+                                                 (10.0, 10.0, 0), (0.0, -2.0, -1)])
+def test_yaw_rate_reference_enters_the_rate_error(rate, wanted, sign):
+    """Given no heading error and a yaw-rate reference psi_dot_d (the emergency mode's spin, a
+    path's heading rate), the yaw torque is -K_r (r - psi_dot_d): it spins the vehicle up
+    toward psi_dot_d, brakes above it, and is zero on it."""
+    law = LinearFeedback(VEHICLE)
+    reference = hover_reference((0.0, 0.0, 1.0))._replace(yaw_rate=wanted)
+    output = law.update(state_at(rates=(0.0, 0.0, rate)), reference)
+    assert output.torque[2] == pytest.approx(
+        -VEHICLE.inertia[2] * law.gains.yaw[1] * (rate - wanted))
+    assert np.sign(round(output.torque[2], 12)) == sign
+
+
 def hover_linearization(vehicle):
     """A, B of the hover linearization in the REP-103 frame (x'' = g theta, y'' = -g phi)."""
     a = np.zeros((12, 12))

@@ -48,9 +48,13 @@ def _param(run_dir, node, name):
 
 
 def run_info(run_dir):
-    """{'scenario', 'law', 'mode', 'outcome'} from summary.json and params/ (None if absent)."""
+    """{'scenario', 'law', 'mode', 'observer', 'outcome'} from summary.json and params/ (None
+    if absent; observer: 'on' or 'off' when an observer node ran, its ``enabled``)."""
+    enabled = _param(run_dir, 'observer', 'enabled')
     info = {'scenario': None, 'law': _param(run_dir, 'controller', 'law'),
-            'mode': _param(run_dir, 'allocator', 'mode'), 'outcome': None}
+            'mode': _param(run_dir, 'allocator', 'mode'),
+            'observer': None if enabled is None else ('on' if enabled else 'off'),
+            'outcome': None}
     try:
         with open(os.path.join(run_dir, 'summary.json'), encoding='utf-8') as stream:
             summary = json.load(stream)
@@ -81,7 +85,10 @@ def _labels(runs):
     """A short distinct label per run (scenario name, else the run directory's name)."""
     labels = []
     for run in runs:
-        base = run['info']['scenario'] or os.path.basename(run['run_dir'].rstrip('/'))
+        info = run['info']
+        base = info['scenario'] or os.path.basename(run['run_dir'].rstrip('/'))
+        if info['observer']:
+            base = f"{base}, observer {info['observer']}"
         label, n = base, 2
         while label in labels:
             label, n = f'{base} ({n})', n + 1
@@ -226,15 +233,15 @@ def write_report(bags, out_dir, after=0.0):
              'ITAE = int tau |e| dt, ITSE = int tau e^2 dt (trapezoidal rule, tau = time since '
              f'the start of the window), RMSE = sqrt(mean e^2). Window: samples at t >= '
              f'{after:g} s.', '', '## Performance indices', '']
-    header = ['run', 'scenario', 'law', 'mode', 'state', 'window [s]']
+    header = ['run', 'scenario', 'law', 'mode', 'observer', 'state', 'window [s]']
     for axis in qm.AXES:
         header += [f'{axis} {index.upper()}' for index in qm.INDICES]
     rows = []
     for run in runs:
         m, info = run['metrics'], run['info']
         window = (f"{m['window'][0]:.3g}-{m['window'][1]:.3g}" if m['window'] else None)
-        row = [run['label'], info['scenario'], info['law'], info['mode'], m['state_topic'],
-               window]
+        row = [run['label'], info['scenario'], info['law'], info['mode'], info['observer'],
+               m['state_topic'], window]
         for axis in qm.AXES:
             row += [m['axes'].get(axis, {}).get(index) for index in qm.INDICES]
         rows.append(row)

@@ -1,8 +1,10 @@
 # Section 5.2.3 of the thesis: hover at z_d = 1.5 m, then rotor M1 (front left) loses 40 % of
-# its effectiveness at t = 4.5 s. With the plain linear state feedback (5.3) the thesis reports
-# the altitude falling (to 0.2 m in its flights) and the attitude degrading.
-description: hover at 1.5 m, 40% loss of effectiveness on M1 at 4.5 s (section 5.2.3)
-duration: 12.0
+# its effectiveness at t = 4.5 s. With the UDE observer the vehicle holds; with the plain
+# linear state feedback (5.3) (--set observer.enabled=false) the thesis reports the altitude
+# falling (to 0.2 m in its flights) and the attitude degrading. 40 % stays below the
+# supervisor's epsilon_m (0.45 for the ardrone2), so it stays in the safe mode S_M.
+description: hover at 1.5 m, 40% loss of effectiveness on M1 at 4.5 s, UDE observer (section 5.2.3)
+duration: 10.0
 seed: 1
 vehicle: ardrone2
 initial_state:
@@ -18,7 +20,8 @@ events:
 nodes:
   plant: {}
   reference: {}
-  controller: {law: linear_feedback}
-  allocator: {mode: clip}
+  controller: {law: linear_feedback, use_supervisor: true}
+  observer: {enabled: true}
+  allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true

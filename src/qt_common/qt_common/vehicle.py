@@ -30,6 +30,7 @@ class VehicleParams:
     motor_time_constant_up: float    # [s]
     motor_time_constant_down: float  # [s]
     linear_drag: tuple               # [N/(m/s)] body x, y, z
+    rotational_drag: tuple           # [N m s/rad] damping of the body rates p, q, r
 
     @property
     def max_rotor_thrust(self):
@@ -77,7 +78,7 @@ def load_vehicle(name_or_path):
     if missing:
         raise ValueError(f'{path}: missing vehicle parameters {missing}')
     values = {key: data[key] for key in fields}
-    for key in ('inertia', 'linear_drag'):
+    for key in ('inertia', 'linear_drag', 'rotational_drag'):
         values[key] = tuple(float(v) for v in values[key])
         if len(values[key]) != 3:
             raise ValueError(f'{path}: {key} needs three values')
@@ -86,6 +87,9 @@ def load_vehicle(name_or_path):
         _check_positive(key, values[key])
     for i, value in enumerate(values['inertia']):
         _check_positive(f'inertia[{i}]', value)
+    for key in ('linear_drag', 'rotational_drag'):
+        if not all(math.isfinite(v) and v >= 0 for v in values[key]):
+            raise ValueError(f'{path}: {key} needs three finite values >= 0')
     if not 0 <= values['min_rotor_speed'] < values['max_rotor_speed']:
         raise ValueError(f'{path}: need 0 <= min_rotor_speed < max_rotor_speed')
     return VehicleParams(**values)

@@ -24,3 +24,31 @@ ControlOutput = namedtuple('ControlOutput', [
 def hover_reference(position, yaw=0.0):
     """A reference that holds ``position`` [m] at heading ``yaw`` [rad]."""
     return Reference(tuple(position), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), yaw, 0.0)
+
+
+Override = namedtuple('Override', [
+    'position',       # [m] (x, y, z) set-point in map
+    'velocity',       # [m/s] feed-forward
+    'yaw_rate_mode',  # True: yaw is given up, only its rate is controlled
+    'yaw_rate',       # [rad/s] psi_dot_d
+    'motors_off',     # True: on the ground, stop the motors
+])
+
+
+def supervised_reference(override, measured_yaw, nominal_yaw, yaw_rate=0.0, spin_lead=0.0):
+    """The reference the supervisor's ``override`` asks for.
+
+    Reconfiguration of section 5.3 (emergency mode E_M): the position set-point and velocity
+    feed-forward replace the nominal reference; in yaw-rate mode the heading reference is the
+    measured heading ``measured_yaw`` (no heading error), so that a law's yaw loop acts on the
+    rate error r - psi_dot_d alone; otherwise the nominal heading ``nominal_yaw`` stays [rad].
+
+    Beyond the thesis: the laws express the horizontal errors in the reference heading's frame
+    and ask the attitude loop for that tilt in the body frame. While the vehicle spins at
+    ``yaw_rate`` r [rad/s], an attitude loop that lags by about L seconds delivers the tilt
+    when the body has turned by r L, so the tilt points r L ahead of where it was asked.
+    ``spin_lead`` = L [s] turns the reference heading by r L to cancel that (0: as printed).
+    """
+    heading = measured_yaw + yaw_rate * spin_lead if override.yaw_rate_mode else nominal_yaw
+    return Reference(tuple(override.position), tuple(override.velocity), (0.0, 0.0, 0.0),
+                     heading, override.yaw_rate)

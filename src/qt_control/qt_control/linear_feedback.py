@@ -74,15 +74,20 @@ class LinearFeedback:
         self.k = gain_matrix(vehicle.mass, vehicle.inertia, gains)
 
     def error_state(self, state, reference):
-        """x - x_ref, with horizontal errors in the reference heading's frame."""
+        """x - x_ref, with horizontal errors in the reference heading's frame.
+
+        The reference's body rates are (0, 0, psi_dot_ref): a yaw-rate reference (a path's
+        heading rate, the emergency mode's psi_dot_d) enters the yaw rate error.
+        """
         roll, pitch, yaw = euler_from_quaternion(state.quaternion)
+        p, q, r = state.angular_velocity
         c, s = math.cos(reference.yaw), math.sin(reference.yaw)
         ex, ey, ez = (p - r for p, r in zip(state.position, reference.position))
         evx, evy, evz = (v - r for v, r in zip(state.velocity, reference.velocity))
         return np.array([c * ex + s * ey, -s * ex + c * ey, ez,
                          c * evx + s * evy, -s * evx + c * evy, evz,
                          roll, pitch, wrap_angle(yaw - reference.yaw),
-                         *state.angular_velocity])
+                         p, q, r - reference.yaw_rate])
 
     def update(self, state, reference):
         """u_n of (5.3) for ``state`` (a VehicleState) and ``reference`` (a Reference)."""

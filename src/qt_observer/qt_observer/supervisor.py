@@ -36,9 +36,8 @@ thrusts), i.e. (1 - LoE) f_max >= m g / 4: LoE <= 1 - 1/(T/W), 0.50 for T/W = 2,
 (0.05). The thesis uses epsilon_m = 0.4 with its AR.Drone. Why giving up yaw helps: roll and
 pitch alone only need f1 = f3 and f2 = f4 (delivered), so thrust, roll and pitch can be held
 for any LoE < 1 when T/W >= 2, at the price of a yaw torque 2 c_tf (f2 - f1) that spins the
-vehicle (ardrone2 at LoE 0.6: 0.014 N m, 2.9 rad/s^2). A real vehicle's aerodynamic yaw
-damping settles the spin; qt_sim.dynamics models none, so there the spin keeps accelerating
-unless the allocator trades thrust for yaw.
+vehicle (ardrone2 at LoE 0.6: 0.014 N m, 2.9 rad/s^2). The aerodynamic yaw damping settles
+the spin (qt_sim.dynamics: the vehicle's ``rotational_drag``, about 5 rad/s for the ardrone2).
 """
 from collections import namedtuple
 from dataclasses import dataclass

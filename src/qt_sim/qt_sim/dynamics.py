@@ -15,7 +15,9 @@ FLU, R body to world, Hamilton quaternions (w, x, y, z), v_world = q (x) v_body 
 * translation, (2.16) with the gravity sign of ERRATA (2.9)/(2.16)/(5.1), plus drag and
   disturbances: m dv/dt = R [0, 0, sum f_i] - m g e3 + F_drag + F_ext,
   F_drag = -R diag(linear_drag) R^T (v - v_wind);
-* rotation, (2.16)/(2.51): J dOmega/dt = tau - Omega x J Omega (+ payload gravity torque), with
+* rotation, (2.16)/(2.51): J dOmega/dt = tau - Omega x J Omega - diag(rotational_drag) Omega
+  (+ payload gravity torque), the drag term being the airframe's and rotors' aerodynamic
+  damping of the body rates (what bounds the spin of a vehicle that has given up yaw), with
   the quaternion kinematics of ERRATA (2.51)/(2.52): dq/dt = +1/2 q (x) [0, Omega]
   (the thesis prints -1/2, which contradicts its own (2.26), (2.33), (2.53)).
 
@@ -61,7 +63,8 @@ def _derivative(s, c):
     (_, _, _, vx, vy, vz, qw, qx, qy, qz, p, q, r, w1, w2, w3, w4) = s
     (inv_m, g,
      t1, t2, t3, t4, x1, x2, x3, x4, y1, y2, y3, y4, z1, z2, z3, z4,
-     inv_jx, inv_jy, inv_jz, jyz, jzx, jxy, dx, dy, dz, pg, prx, pry, prz, inv_up, inv_down,
+     inv_jx, inv_jy, inv_jz, jyz, jzx, jxy, dx, dy, dz, gx, gy, gz, pg, prx, pry, prz, inv_up,
+     inv_down,
      wind_x, wind_y, wind_z, fex, fey, fez, c1, c2, c3, c4) = c
     # Rotor thrust and torques, (2.1) and (5.1)/(5.2): coefficients already carry 1 - LoE.
     o1, o2, o3, o4 = w1 * w1, w2 * w2, w3 * w3, w4 * w4
@@ -91,10 +94,10 @@ def _derivative(s, c):
         tau_x += pry * fz - prz * fy
         tau_y += prz * fx - prx * fz
         tau_z += prx * fy - pry * fx
-    # Rotation (2.16)/(2.51): J dOmega/dt = tau - Omega x J Omega, J diagonal.
-    dp = (tau_x + jyz * q * r) * inv_jx
-    dq = (tau_y + jzx * r * p) * inv_jy
-    dr = (tau_z + jxy * p * q) * inv_jz
+    # Rotation (2.16)/(2.51): J dOmega/dt = tau - Omega x J Omega - diag(gamma) Omega, J diagonal.
+    dp = (tau_x - gx * p + jyz * q * r) * inv_jx
+    dq = (tau_y - gy * q + jzx * r * p) * inv_jy
+    dr = (tau_z - gz * r + jxy * p * q) * inv_jz
     # Quaternion kinematics, ERRATA (2.51): dq/dt = +1/2 q (x) [0, Omega].
     hp, hq, hr = 0.5 * p, 0.5 * q, 0.5 * r
     # First-order motor lag with direction-dependent time constant.
@@ -456,6 +459,7 @@ class Quadrotor:
         ga, gb, gc, gd = self._rotor_gains()
         jx, jy, jz = self._inertia
         dx, dy, dz = self.params.linear_drag
+        gx, gy, gz = self.params.rotational_drag
         offset = self._payload_offset
         return (1.0 / self.mass, GRAVITY,
                 ga * ca[0], gb * cb[0], gc * cc[0], gd * cd[0],
@@ -463,7 +467,7 @@ class Quadrotor:
                 ga * ca[2], gb * cb[2], gc * cc[2], gd * cd[2],
                 ga * ca[3], gb * cb[3], gc * cc[3], gd * cd[3],
                 1.0 / jx, 1.0 / jy, 1.0 / jz, jy - jz, jz - jx, jx - jy, dx, dy, dz,
-                -self._payload_mass * GRAVITY, offset[0], offset[1], offset[2],
+                gx, gy, gz, -self._payload_mass * GRAVITY, offset[0], offset[1], offset[2],
                 self._inv_tau_up, self._inv_tau_down)
 
     @staticmethod

@@ -15,3 +15,8 @@ min_rotor_speed: 0.0        # [rad/s]
 motor_time_constant_up: 0.03    # [s] first-order lag of rotor speed, spinning up (assumed)
 motor_time_constant_down: 0.04  # [s] spinning down (assumed; drag-braked, so slower)
 linear_drag: [0.10, 0.10, 0.15] # [N/(m/s)] body-frame linear aerodynamic drag (assumed)
+rotational_drag: [0.0, 0.0, 2.75e-3]  # [N m s/rad] yaw-rate damping: the value M. W. Mueller and
+                            # R. D'Andrea identified for their 0.5 kg quadrocopter ("Stability and
+                            # control of a quadrocopter despite the complete loss of one, two, or
+                            # three propellers", ICRA 2014); not measured on this vehicle. Roll and
+                            # pitch damping are neglected (small next to the attitude loops).

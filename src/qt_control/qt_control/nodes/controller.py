@@ -14,6 +14,13 @@ law (``set_track``) before each update. The camera is given by the ``camera.*`` 
 whose defaults are the plant's camera (qt_sim.camera). The IBVS gains are ``ibvs.<field>``
 parameters, except the nested ``attitude`` gains, which keep the defaults of
 QuaternionBacksteppingGains. The other laws have no track input and do not wait for it.
+
+With ``use_supervisor`` (an observer runs in the graph) the node also subscribes
+``supervisor/state`` and, in lockstep, waits at step k for the one of step k-1 (the observer
+computes step k in parallel). When it carries an override (the emergency modes of section
+5.3), the supervisor's set-point, velocity and yaw-rate mode replace the nominal reference
+(:func:`qt_control.law.supervised_reference`); ``motors_off`` (LANDED) gives zero thrust and
+torque.
 """
 import dataclasses
 import math
@@ -22,16 +29,17 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from qt_common import qos
-from qt_common.conventions import ns_to_stamp, quaternion_to_ros, stamp_to_ns
+from qt_common.conventions import euler_from_quaternion, ns_to_stamp, quaternion_to_ros
+from qt_common.conventions import stamp_to_ns
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare
 from qt_common.state import is_finite_state, reference_from_setpoint, state_from_odometry
 from qt_common.vehicle import load_vehicle
-from qt_control.law import ControlOutput, Reference
+from qt_control.law import ControlOutput, Override, Reference, supervised_reference
 from qt_control.laws import LAWS
 from qt_control.ibvs import ImageTrack
-from qt_msgs.msg import ControlEffort, TargetTrack, TrajectorySetpoint
+from qt_msgs.msg import ControlEffort, SupervisorState, TargetTrack, TrajectorySetpoint
 
 # The plant's downward camera (qt_sim.camera.CameraModel, R_BODY_OPTICAL, AgvModel's top):
 # qt_control does not depend on qt_sim, so its values are repeated here as the defaults.
@@ -95,6 +103,22 @@ def declare_camera(node):
                 camera_offset=offset, target_height=height)
 
 
+def supervisor_override(msg):
+    """The :class:`Override` a qt_msgs/SupervisorState carries, or None (none, or no message).
+
+    ValueError when its numbers are not finite.
+    """
+    if msg is None or not msg.override:
+        return None
+    position = (msg.position.x, msg.position.y, msg.position.z)
+    velocity = (msg.velocity.x, msg.velocity.y, msg.velocity.z)
+    if not all(math.isfinite(v) for v in (*position, *velocity, msg.yaw_rate)):
+        raise ValueError(f'supervisor override is not finite: {position}, {velocity}, '
+                         f'{msg.yaw_rate}')
+    return Override(position, velocity, bool(msg.yaw_rate_mode), float(msg.yaw_rate),
+                    bool(msg.motors_off))
+
+
 def image_track(msg):
     """The ImageTrack of a qt_msgs/TargetTrack."""
     return ImageTrack(stamp_to_ns(msg.header.stamp), bool(msg.detected), msg.u, msg.v,
@@ -116,7 +140,15 @@ class Controller(LockstepNode, Node):
         self.input_timeout = declare(self, 'input_timeout', 2.0,
                                      'lockstep wait for a missing input before going on without it',
                                      's', 0.01, 60.0)
+        self.use_supervisor = declare(self, 'use_supervisor', False,
+                                      'obey supervisor/state (an observer runs in the graph)')
+        self.spin_lead = declare(self, 'spin_lead', 0.0,
+                                 'emergency spin: turn the reference heading by r times this '
+                                 "(the attitude loop's lag; qt_control.law.supervised_reference)",
+                                 's', 0.0, 1.0)
         inputs = {'reference': StampedInput(period)}
+        if self.use_supervisor:
+            inputs['supervisor'] = StampedInput(1, lag=1)
         self.uses_track = law_name == 'ibvs'
         if self.uses_track:
             track_period = declare(self, 'track_period_steps', 17,
@@ -133,6 +165,9 @@ class Controller(LockstepNode, Node):
         self.create_subscription(Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
         self.create_subscription(TrajectorySetpoint, 'reference',
                                  lambda m: self.on_input('reference', m), qos.LOCKSTEP)
+        if self.use_supervisor:
+            self.create_subscription(SupervisorState, 'supervisor/state',
+                                     lambda m: self.on_input('supervisor', m), qos.LOCKSTEP)
         if self.uses_track:
             self.create_subscription(TargetTrack, 'target/track',
                                      lambda m: self.on_input('track', m), qos.LOCKSTEP)
@@ -143,9 +178,10 @@ class Controller(LockstepNode, Node):
         if self.uses_track:
             track = inputs['track']
             self.law.set_track(None if track is None else image_track(track))
-        self.publisher.publish(self.effort(stamp, odom, inputs['reference']))
+        self.publisher.publish(self.effort(stamp, odom, inputs['reference'],
+                                           inputs.get('supervisor')))
 
-    def effort(self, stamp, odom, setpoint):
+    def effort(self, stamp, odom, setpoint, supervisor=None):
         """The law's output for one step, or the safe hold output with the reason."""
         problem = ''
         try:
@@ -154,7 +190,16 @@ class Controller(LockstepNode, Node):
                 raise ValueError('odom has non-finite values')
             if setpoint is None:
                 raise ValueError('no reference received yet')
-            output = self.law.update(state, Reference(*reference_from_setpoint(setpoint)))
+            reference = Reference(*reference_from_setpoint(setpoint))
+            override = supervisor_override(supervisor)
+            if override is not None and override.motors_off:
+                output = ControlOutput(0.0, (0.0, 0.0, 0.0), state.quaternion)
+            else:
+                if override is not None:
+                    yaw = euler_from_quaternion(state.quaternion)[2]
+                    reference = supervised_reference(override, yaw, reference.yaw,
+                                                     state.angular_velocity[2], self.spin_lead)
+                output = self.law.update(state, reference)
             if not all(math.isfinite(v) for v in (output.thrust, *output.torque)):
                 raise ValueError(f'law {self.law.name} produced a non-finite output')
         except ValueError as error:

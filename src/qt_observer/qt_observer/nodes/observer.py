@@ -1,9 +1,11 @@
 """The ``observer`` node: UDE (5.11), rotor-fault observer (5.13)-(5.15) and the supervisor.
 
-Step k is triggered by ``odom`` stamped t_k. In lockstep it waits for ``motors/command`` and
-``control/nominal`` of the step before (stamped t_{k-1}, ``StampedInput(1, lag=1)``): the motor
-command applied over [t_{k-1}, t_k] and the attitude references the controller asked for when
-it computed it. At step 0 nothing is waited for (the UDE only initializes its filters).
+Step k is triggered by ``odom`` stamped t_k. In lockstep it waits for ``motors/command``,
+``control/nominal`` and ``reference`` of the step before (stamped t_{k-1},
+``StampedInput(1, lag=1)``; the reference every ``reference_period_steps``): the motor command
+applied over [t_{k-1}, t_k], the attitude references the controller asked for when it computed
+it, and the nominal set-point, whose altitude the emergency mode recovers. At step 0 nothing is
+waited for (the UDE only initializes its filters).
 
 Applied inputs of the UDE (qt_observer.ude's axis units): the wrench the allocator assumed,
 ``effectiveness_matrix(vehicle, eff) @ (command * max_rotor_thrust)`` with ``eff`` the rotor
@@ -30,8 +32,11 @@ Outputs, every step, stamped t_k (all on the LOCKSTEP QoS):
 * ``observer/rotor_faults`` (qt_msgs/RotorFaultEstimate): (5.15) signal, LoE per rotor, the
   faulty rotor (0: none) and the supervisor mode.
 * ``supervisor/state`` (qt_msgs/SupervisorState): the supervisor's mode and reason, the rotor
-  effectiveness the allocator should assume, and ``compensation_enabled`` = ``enabled`` and
-  the supervisor allows it (the allocator adds control/compensation only then).
+  effectiveness the allocator should assume, ``compensation_enabled`` = ``enabled`` and
+  the supervisor allows it (the allocator adds control/compensation only then), and in the
+  emergency modes the reference override the controller flies (``override``, set-point,
+  velocity, yaw-rate mode, ``motors_off`` once LANDED). With ``supervise`` false the supervisor
+  is given no fault and stays SAFE (the plain controller's behaviour; estimation goes on).
 
 A step whose inputs are not finite (or missing after the first step) is skipped: no filter
 moves, the last estimates and supervisor decision are published again, the compensation is
@@ -44,6 +49,7 @@ vehicle), the supervisor's thresholds by their SupervisorParams names (``loe_thr
 the default 1 - 1/(T/W) - ``loe_margin``; ``safe_zone`` [] or [x, y, z] [m]), and the rotor
 fault observer's ``rotor_faults.<field>``.
 """
+from collections import namedtuple
 import dataclasses
 import math
 
@@ -59,7 +65,8 @@ from qt_common.params import ParameterError, declare
 from qt_common.state import is_finite_state, state_from_odometry
 from qt_common.vehicle import effectiveness_matrix, load_vehicle
 from qt_msgs.msg import (ControlEffort, DisturbanceEstimate, MotorCommand, RotorFaultEstimate,
-                         SupervisorState)
+                         SupervisorState, TrajectorySetpoint)
+from qt_observer import rotor_faults
 from qt_observer.rotor_faults import RotorFaultObserver, RotorFaultParams
 from qt_observer.supervisor import Supervisor, SupervisorParams
 from qt_observer.ude import (AXES, AxisParams, UdeObserver, applied_axis_inputs,
@@ -74,6 +81,10 @@ _SUPERVISOR_UNITS = {
     'landed_altitude': 'm', 'landed_speed': 'm/s', 'landed_hold': 's',
     'airborne_altitude': 'm', 'effectiveness_settle': 's',
 }
+
+NominalSetpoint = namedtuple('NominalSetpoint', ['position'])  # [m] the altitude E_M recovers
+_ZEROS = (0.0,) * MOTOR_COUNT
+NO_FAULT = rotor_faults.RotorFaultEstimate(_ZEROS, 0.0, _ZEROS, 0, _ZEROS)
 
 
 def _finite(values):
@@ -163,6 +174,12 @@ class Observer(LockstepNode, Node):
                                      'attitude loop proportional gain k_a converting the x/y '
                                      'tilt estimates to torque J k_a d_angle (linear_feedback '
                                      'roll_pitch[0])', '1/s^2', 0.0, 1e6)
+        self.supervise = declare(self, 'supervise', True,
+                                 'run the safe/emergency supervisor; false: always SAFE (no '
+                                 'emergency reconfiguration, as with the plain controller)')
+        reference_period = declare(self, 'reference_period_steps', 1,
+                                   'the reference comes every this many control steps',
+                                   'steps', 1, 10000)
         ude_params = declare_ude(self, vehicle)
         supervisor_params = declare_supervisor(self)
         fault_params = declare_rotor_faults(self)
@@ -178,7 +195,9 @@ class Observer(LockstepNode, Node):
         self.f_max = vehicle.max_rotor_thrust
         self.inertia = vehicle.inertia
         self.sync = LockstepSync(self.step_ns, {'command': StampedInput(1, lag=1),
-                                                'nominal': StampedInput(1, lag=1)}, lockstep)
+                                                'nominal': StampedInput(1, lag=1),
+                                                'reference': StampedInput(reference_period,
+                                                                          lag=1)}, lockstep)
         # What was applied at the step before: the effectiveness the allocator assumed, the
         # attitude-reference offset fed back and the yaw it was computed at.
         self.assumed_effectiveness = (1.0,) * MOTOR_COUNT
@@ -200,19 +219,21 @@ class Observer(LockstepNode, Node):
                                  lambda m: self.on_input('command', m), qos.LOCKSTEP)
         self.create_subscription(ControlEffort, 'control/nominal',
                                  lambda m: self.on_input('nominal', m), qos.LOCKSTEP)
+        self.create_subscription(TrajectorySetpoint, 'reference',
+                                 lambda m: self.on_input('reference', m), qos.LOCKSTEP)
         self.get_logger().info(f'UDE + rotor faults + supervisor for {vehicle.name}, '
                                f'epsilon_m {self.supervisor.loe_threshold:.2f}, '
                                f'{"lockstep" if lockstep else "real time"}')
 
     # ------------------------------------------------------------------ inputs
     def on_step(self, stamp, odom, inputs):
-        self.step(stamp, odom, inputs['command'], inputs['nominal'])
+        self.step(stamp, odom, inputs['command'], inputs['nominal'], inputs['reference'])
 
     # ------------------------------------------------------------------ one step
-    def step(self, stamp, odom, command, nominal):
+    def step(self, stamp, odom, command, nominal, reference=None):
         enabled = bool(self.get_parameter('enabled').value)
         try:
-            feedback, offset = self.estimate(stamp, odom, command, nominal, enabled)
+            feedback, offset = self.estimate(stamp, odom, command, nominal, enabled, reference)
             problem = ''
         except ValueError as error:
             problem = str(error)
@@ -224,7 +245,18 @@ class Observer(LockstepNode, Node):
         self.applied_offset = offset
         self.publish(stamp, feedback, offset, problem, enabled)
 
-    def estimate(self, stamp, odom, command, nominal, enabled):
+    def decide(self, stamp, state, reference):
+        """The supervisor's decision at this step (always SAFE when ``supervise`` is false)."""
+        if not self.supervise:
+            return self.supervisor.update(stamp * 1e-9, NO_FAULT, state)
+        nominal = None
+        if reference is not None:
+            position = (reference.position.x, reference.position.y, reference.position.z)
+            if _finite(position):
+                nominal = NominalSetpoint(position)
+        return self.supervisor.update(stamp * 1e-9, self.fault, state, nominal)
+
+    def estimate(self, stamp, odom, command, nominal, enabled, reference=None):
         """Update the three cores; returns (wrench to add or None, attitude offset fed back)."""
         state = state_from_odometry(odom)
         if not is_finite_state(state):
@@ -239,7 +271,7 @@ class Observer(LockstepNode, Node):
                 self.ude.update(v, (0.0,) * len(AXES))
                 self.started = True
                 self.previous_yaw = yaw
-                self.decision = self.supervisor.update(stamp * 1e-9, self.fault, state)
+                self.decision = self.decide(stamp, state, reference)
                 return None, (0.0, 0.0)
             raise ValueError(f'no {" and ".join(missing)} of the step before')
         c = [float(x) for x in command.command]
@@ -259,7 +291,7 @@ class Observer(LockstepNode, Node):
         self.started = True
         self.fault = self.faults.update(wrench_part(estimate.u_zeta), c,
                                         self.assumed_effectiveness)
-        self.decision = self.supervisor.update(stamp * 1e-9, self.fault, state)
+        self.decision = self.decide(stamp, state, reference)
         self.assumed_effectiveness = tuple(float(e) for e in self.decision.rotor_effectiveness)
         self.previous_yaw = yaw
         if not (enabled and self.decision.compensation_enabled):
