@@ -6,7 +6,8 @@ from nav_msgs.msg import Odometry
 
 from conftest import spin_until
 from qt_common import qos
-from qt_msgs.msg import ControlEffort, MotorCommand, SimEvent, SimStatus, TrajectorySetpoint
+from qt_msgs.msg import (ControlEffort, MotorCommand, SimEvent, SimStatus, SupervisorState,
+                         TrajectorySetpoint)
 
 
 def odometry(stamp_ns, z=1.0, orientation=(0.0, 0.0, 0.0, 1.0)):
@@ -64,6 +65,47 @@ def test_controller_holds_a_finite_output_on_nan_odometry(ros_node, start_node):
     assert good.valid and not bad.valid and 'non-finite' in bad.status
     assert all(math.isfinite(v) for v in (bad.thrust, bad.torque.x, bad.torque.y, bad.torque.z))
     assert bad.thrust == good.thrust  # the last valid effort is held
+
+
+def supervisor_state(stamp_ns, z, motors_off=False):
+    msg = SupervisorState(mode=SupervisorState.MODE_EMERGENCY, override=True, yaw_rate_mode=True,
+                          yaw_rate=10.0, motors_off=motors_off)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    msg.position.z = z
+    return msg
+
+
+@pytest.mark.parametrize('override, check', [
+    (dict(z=1.0), lambda m: m.valid and m.thrust < 0.42 * 9.8 and m.torque.z > 0),
+    (dict(z=1.0, motors_off=True), lambda m: m.valid and m.thrust == 0.0),
+    (dict(z=math.nan), lambda m: not m.valid and 'supervisor' in m.status
+     and math.isfinite(m.thrust)),
+])
+def test_controller_obeys_the_supervisor_override_of_the_step_before(
+        ros_node, start_node, override, check):
+    """Given use_supervisor, the vehicle hovering at its nominal set-point (2 m) and at step 1
+    the supervisor/state of step 0 with an emergency override: the controller flies the
+    override (set-point 1 m below: less than hover thrust; psi_dot_d = 10 rad/s: a positive yaw
+    torque), stops the motors when told (LANDED), and holds a finite output on a non-finite
+    override."""
+    node, executor = ros_node
+    answers = []
+    node.create_subscription(ControlEffort, 'control/nominal', answers.append, qos.LOCKSTEP)
+    odom_pub = node.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
+    ref_pub = node.create_publisher(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+    sup_pub = node.create_publisher(SupervisorState, 'supervisor/state', qos.LOCKSTEP)
+    start_node('qt_control', 'controller', '-p', 'use_supervisor:=true')
+    assert spin_until(executor, lambda: odom_pub.get_subscription_count() and
+                      ref_pub.get_subscription_count() and sup_pub.get_subscription_count())
+    odom_pub.publish(odometry(0, z=2.0))
+    ref_pub.publish(setpoint(0, z=2.0))
+    assert spin_until(executor, lambda: answers)
+    assert answers[0].valid and answers[0].thrust == pytest.approx(0.42 * 9.80665)
+    sup_pub.publish(supervisor_state(0, **override))
+    odom_pub.publish(odometry(2_000_000, z=2.0))
+    ref_pub.publish(setpoint(2_000_000, z=2.0))
+    assert spin_until(executor, lambda: len(answers) == 2)
+    assert check(answers[1]), answers[1]
 
 
 def test_plant_rejects_a_nan_motor_command_and_counts_it(ros_node, start_node):
