@@ -35,20 +35,14 @@ Override = namedtuple('Override', [
 ])
 
 
-def supervised_reference(override, measured_yaw, nominal_yaw, yaw_rate=0.0, spin_lead=0.0):
+def supervised_reference(override, measured_yaw, nominal_yaw):
     """The reference the supervisor's ``override`` asks for.
 
     Reconfiguration of section 5.3 (emergency mode E_M): the position set-point and velocity
     feed-forward replace the nominal reference; in yaw-rate mode the heading reference is the
     measured heading ``measured_yaw`` (no heading error), so that a law's yaw loop acts on the
     rate error r - psi_dot_d alone; otherwise the nominal heading ``nominal_yaw`` stays [rad].
-
-    Beyond the thesis: the laws express the horizontal errors in the reference heading's frame
-    and ask the attitude loop for that tilt in the body frame. While the vehicle spins at
-    ``yaw_rate`` r [rad/s], an attitude loop that lags by about L seconds delivers the tilt
-    when the body has turned by r L, so the tilt points r L ahead of where it was asked.
-    ``spin_lead`` = L [s] turns the reference heading by r L to cancel that (0: as printed).
     """
-    heading = measured_yaw + yaw_rate * spin_lead if override.yaw_rate_mode else nominal_yaw
+    heading = measured_yaw if override.yaw_rate_mode else nominal_yaw
     return Reference(tuple(override.position), tuple(override.velocity), (0.0, 0.0, 0.0),
                      heading, override.yaw_rate)

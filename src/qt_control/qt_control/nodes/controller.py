@@ -142,10 +142,6 @@ class Controller(LockstepNode, Node):
                                      's', 0.01, 60.0)
         self.use_supervisor = declare(self, 'use_supervisor', False,
                                       'obey supervisor/state (an observer runs in the graph)')
-        self.spin_lead = declare(self, 'spin_lead', 0.0,
-                                 'emergency spin: turn the reference heading by r times this '
-                                 "(the attitude loop's lag; qt_control.law.supervised_reference)",
-                                 's', 0.0, 1.0)
         inputs = {'reference': StampedInput(period)}
         if self.use_supervisor:
             inputs['supervisor'] = StampedInput(1, lag=1)
@@ -197,8 +193,7 @@ class Controller(LockstepNode, Node):
             else:
                 if override is not None:
                     yaw = euler_from_quaternion(state.quaternion)[2]
-                    reference = supervised_reference(override, yaw, reference.yaw,
-                                                     state.angular_velocity[2], self.spin_lead)
+                    reference = supervised_reference(override, yaw, reference.yaw)
                 output = self.law.update(state, reference)
             if not all(math.isfinite(v) for v in (output.thrust, *output.torque)):
                 raise ValueError(f'law {self.law.name} produced a non-finite output')
