@@ -23,6 +23,7 @@ from qt_control.hyperbolic import HyperbolicGains, HyperbolicSaturation, euler_r
 from qt_control.hyperbolic import angles_from_thrust_vector, torque_for_euler_acceleration
 from qt_control.ibvs import ImageBasedVisualServoing, ImageServoGains, ImageTrack
 from qt_control.law import Reference, hover_reference
+from qt_control.laws import LAWS as REGISTRY
 from qt_control.quaternion_backstepping import QuaternionBackstepping
 from qt_control.quaternion_backstepping import QuaternionBacksteppingGains, attitude_error
 from qt_control.quaternion_backstepping import desired_quaternion_2_60
@@ -31,6 +32,7 @@ from qt_control.quaternion_backstepping import printed_torque_3_99, tilt_quatern
 from qt_control.quaternion_backstepping import torque_3_97
 from qt_sim.camera import CameraModel, R_BODY_OPTICAL
 from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
+from test_law_presets import preset_gains
 
 VEHICLE = load_vehicle('ardrone2')
 CAMERA = CameraModel()
@@ -677,40 +679,60 @@ def test_ibvs_centres_the_target_and_the_level_form_loses_it():
 
 
 # ---------------------------------------------------------------- every law on the plant
+EVERY_LAW = tuple(REGISTRY)  # every registered law, chapters 3-5
+OFFSET_STARTS = {'airborne': (1.0, 0.0, 1.0), 'ground': (1.0, 0.0, 0.0)}  # [m] goal (0, 0, 1)
+# [s] LB and NS settle within 5 cm of a 1 m offset in about 13 s (the plant's drag moves their
+# slowest design poles to -0.25); every other law within 6 s.
+OFFSET_DURATION = {'linear_backstepping': 20.0, 'nested_saturation': 20.0}
+
+
+def preset_law(name):
+    """Law ``name`` built from its preset in src/qt_control/config/controller.yaml (the gains
+    the controller node runs; IBVS with the plant's camera)."""
+    if name == 'ibvs':
+        return make_ibvs(preset_gains('ibvs'))
+    law_class, _ = REGISTRY[name]
+    return law_class(VEHICLE, gains=preset_gains(name))
+
+
 def ibvs_target_for(name):
     return (0.2, -0.1, AGV_TOP) if name == 'ibvs' else None
 
 
-@pytest.mark.parametrize('name', LAWS)
+@pytest.mark.parametrize('name', EVERY_LAW)
 def test_every_law_takes_off_and_holds_hover(name):
     """Given the vehicle resting on the ground and a hover set-point 1 m above (IBVS: 1.5 m,
-    with the AGV 0.22 m off to the side, seen once airborne), when the law flies 8 s, then it
-    does not crash, overshoots less than 0.3 m and holds within 5 cm of the set-point (IBVS:
-    over the target)."""
-    law = make_law(name)
+    with the AGV 0.22 m off to the side, seen once airborne), when the law, built from its
+    preset, flies 8 s, then it does not crash, overshoots less than 0.3 m and holds within
+    5 cm of the set-point (IBVS: over the target)."""
+    law = preset_law(name)
     height = 1.5 if name == 'ibvs' else 1.0
     sim, positions = fly(law, lambda t: hover_reference((0.0, 0.0, height)), 8.0,
                          target=ibvs_target_for(name))
-    assert not sim.crashed
+    assert not sim.crashed, sim.crash_reason
     assert positions[:, 2].max() < height + 0.3
     goal = np.array((0.2, -0.1) if name == 'ibvs' else (0.0, 0.0))
     assert np.linalg.norm(positions[-1, :2] - goal) < 0.05
     assert abs(positions[-1, 2] - height) < 0.05
 
 
-@pytest.mark.parametrize('name', LAWS)
-def test_every_law_returns_from_a_1_m_offset(name):
-    """Given the vehicle hovering 1 m from its set-point (horizontally; IBVS: 1 m above its
-    altitude, the target in view), when the law flies 8 s, then it does not crash and ends
-    within 5 cm of the set-point (IBVS: over the target at 1.5 m)."""
-    law = make_law(name)
+@pytest.mark.parametrize('name, start', [(name, 'airborne') for name in EVERY_LAW]
+                         + [(name, 'ground') for name in EVERY_LAW if name != 'ibvs'])
+def test_every_law_returns_from_a_1_m_offset(name, start):
+    """Given the vehicle 1 m to the side of a hover set-point at (0, 0, 1) m, hovering at
+    (1, 0, 1) or resting on the ground at (1, 0, 0) (IBVS: hovering 1 m above its altitude,
+    the target in view), when the law, built from its preset, flies 8 s on the real plant
+    (LB and NS: 20 s, see OFFSET_DURATION), then it does not crash and ends within 5 cm of
+    the set-point (IBVS: over the target at 1.5 m)."""
+    law = preset_law(name)
     if name == 'ibvs':
-        start, goal = (0.3, -0.3, 2.5), (0.2, -0.1, 1.5)
+        position, goal = (0.3, -0.3, 2.5), (0.2, -0.1, 1.5)
         reference = hover_reference((0.0, 0.0, 1.5))
     else:
-        start, goal = (1.0, 0.0, 1.0), (0.0, 0.0, 1.0)
+        position, goal = OFFSET_STARTS[start], (0.0, 0.0, 1.0)
         reference = hover_reference(goal)
-    sim, positions = fly(law, lambda t: reference, 8.0, position=start, airborne=True,
+    sim, positions = fly(law, lambda t: reference, OFFSET_DURATION.get(name, 8.0),
+                         position=position, airborne=start == 'airborne',
                          target=ibvs_target_for(name))
-    assert not sim.crashed
+    assert not sim.crashed, sim.crash_reason
     assert np.linalg.norm(positions[-1] - goal) < 0.05
