@@ -70,11 +70,28 @@ def spin_until(executor, condition, timeout=20.0):
 
 
 def qt_run(*args, timeout=600):
-    """Run `qt run ...` (the bring-up CLI) to completion; returns the CompletedProcess."""
+    """Run `qt run ...` (the bring-up CLI) to completion; returns the CompletedProcess.
+
+    Past ``timeout`` [s] the run is interrupted as a user would (SIGINT: the CLI stops its
+    nodes, which run in their own sessions, so none is left to disturb the next run), then
+    TimeoutExpired is raised.
+    """
+    import signal
     import subprocess
     import sys
-    return subprocess.run([sys.executable, '-m', 'qt_bringup.cli', 'run', *args],
-                          capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    command = [sys.executable, '-m', 'qt_bringup.cli', 'run', *args]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          cwd=ROOT) as process:
+        try:
+            stdout, stderr = process.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            process.send_signal(signal.SIGINT)
+            try:
+                process.communicate(timeout=60)
+            except subprocess.TimeoutExpired:
+                process.kill()
+            raise
+    return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
 
 
 def pytest_configure(config):

@@ -12,8 +12,9 @@ import pytest
 
 from qt_planner.mpc import (FLIGHT, TABLE_4_1, MpcParams, MpcPlanner, Target,
                             closed_loop_model, feedforward_matrix, line_reference,
-                            prediction_matrices, qr_gain, solve_normal, solve_qr,
-                            target_reference, tilt_acceleration, weight_matrices)
+                            path_reference, prediction_matrices, qr_gain, solve_normal,
+                            solve_qr, target_reference, tilt_acceleration, weight_matrices)
+from qt_planner.paths import path_from_config
 
 FENCE = ((-1.0, -4.0, 0.2), (4.0, 1.0, 3.0))  # [m] a room around the thesis's test area
 
@@ -563,6 +564,68 @@ def test_the_flight_preset_flies_the_simulated_ardrone():
                          axis=1)
     assert gap.max() < 0.5
     assert abs(positions[-1, 2] - 1.5) < 0.05
+
+
+# -- following a path (section 4.1.1) -------------------------------------------------------
+
+# the helix of the ch4_mpc_helix scenario, started at 5 s: 1.5 m circle at 0.4 rad/s (0.6 m/s),
+# climbing 0.5 -> 2 m in 17 s and back to 0.5 m in 24 s
+HELIX = {'kind': 'vertical_helix', 'center': [0.0, 0.0], 'radius': 1.5, 'omega': 0.4,
+         'heights': [[0.0, 0.5], [17.0, 2.0], [41.0, 0.5]], 'start': 5.0}
+
+
+def test_path_reference_is_the_path_at_the_horizon_times_or_the_line_back_to_it():
+    """On the path, P_d is the path sampled at t + i dt (i = 1 .. H_p) with its velocity; far
+    off it, the line toward those points at ``speed``; before the start, the first point."""
+    path = path_from_config(HELIX)
+    dt, hp, t = 0.1, 10, 12.0
+    on = path.at(t).position
+    positions, velocities = path_reference(on, path, t, 1.0, dt, hp)
+    for i in range(hp):
+        sample = path.at(t + dt * (i + 1))
+        assert np.allclose(positions[i], sample.position)
+        assert np.allclose(velocities[i], sample.velocity)
+    off = np.asarray(on) + (0.0, 0.0, 3.0)  # 3 m above: out of reach in 1 s at 1 m/s
+    positions, velocities = path_reference(off, path, t, 1.0, dt, hp)
+    reach = np.linalg.norm(positions - off, axis=1)
+    assert np.allclose(reach, 0.1 * np.arange(1, hp + 1))  # 1 m/s from where it is
+    assert np.allclose(np.linalg.norm(velocities, axis=1), 1.0)
+    assert velocities[0][2] < -0.9  # down toward the path
+    positions, velocities = path_reference((1.5, 0.0, 0.0), path, 0.0, 1.0, dt, hp)
+    assert np.allclose(positions[-1], (1.5, 0.0, 0.5))  # the hold point, reached in 0.5 s
+    assert np.allclose(velocities[-1], 0.0)
+
+
+def test_the_model_follows_the_helix_through_the_planner():
+    """The receding-horizon loop of the model along the helix: it holds the first point before
+    the start and then stays within 5 cm of the path (the plans' tilt lag on the circle)."""
+    path = path_from_config(HELIX)
+    times, states, plans = simulate(MpcPlanner(FLIGHT), (1.5, 0.0, 0.0), 300,
+                                    target=lambda t: path)
+    before = (times > 3.0) & (times <= 4.0)  # after take-off; the horizon reaches 5 s at 4 s
+    assert np.abs(states[before, :3] - (1.5, 0.0, 0.5)).max() < 0.01
+    error = np.linalg.norm(states[:, :3] - [path.at(t).position for t in times], axis=1)
+    assert error[times > 8.0].max() < 0.05, error[times > 8.0].max()
+    assert plans[-1].goal == pytest.approx(path.at(times[-1] - FLIGHT.dt).position)
+
+
+def test_the_flight_preset_follows_the_helix_on_the_simulated_ardrone():
+    """On qt_sim's AR.Drone with linear_feedback, the planner fed the path keeps the vehicle
+    within 0.1 m of the helix once on it (no wind: the error is the lag on the circle)."""
+    path = path_from_config(HELIX)
+    times, positions = fly(FLIGHT, (1.5, 0.0, 0.5), 250, target=lambda t: path)
+    error = np.linalg.norm(positions - [path.at(t).position for t in times], axis=1)
+    assert error[times > 8.0].max() < 0.1, error[times > 8.0].max()
+
+
+def test_a_path_leaving_the_geofence_is_rejected_and_the_last_plan_kept():
+    path = path_from_config(dict(HELIX, center=[3.0, 0.0]))  # from x = 4.5 m, outside
+    planner = MpcPlanner(MpcParams(geofence=FENCE))
+    state = ((0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    first = planner.plan(0.0, state, (1.0, 0.0, 1.0))
+    with pytest.raises(ValueError, match='outside the geofence'):
+        planner.plan(0.1, state, target=path)
+    assert planner.last_plan is first
 
 
 # -- invalid input ---------------------------------------------------------------------------

@@ -43,8 +43,8 @@ def test_controller_under_a_namespace_with_remapped_odom(ros_node, start_node):
     assert spin_until(executor, lambda: answers), 'no answer on /uav1/control/nominal'
     assert answers[0].header.stamp.nanosec == 2_000_000 and answers[0].valid
     assert answers[0].thrust > 0.42 * 9.8  # below the set-point: more than hover thrust
-    names = {n for n, ns in node.get_node_names_and_namespaces() if ns == '/uav1'}
-    assert 'controller' in names
+    assert spin_until(executor, lambda: ('controller', '/uav1') in
+                      node.get_node_names_and_namespaces(), 5.0)  # names are discovered late
 
 
 def test_controller_holds_a_finite_output_on_nan_odometry(ros_node, start_node):
@@ -195,7 +195,7 @@ def test_allocator_never_sends_nan_or_out_of_range(ros_node, start_node, mode):
     node, executor = ros_node
     commands = []
     node.create_subscription(MotorCommand, 'motors/command', commands.append, qos.LOCKSTEP)
-    effort_pub = node.create_publisher(ControlEffort, 'control/nominal', qos.LOCKSTEP)
+    effort_pub = node.create_publisher(ControlEffort, 'control/nominal', qos.LIVELY)
     start_node('qt_control', 'allocator', '-p', f'mode:={mode}')
     assert spin_until(executor, lambda: effort_pub.get_subscription_count())
     hover = 0.42 * 9.80665

@@ -9,7 +9,7 @@ from conftest import spin_until
 from qt_common import qos
 from qt_common.vehicle import effectiveness_matrix, load_vehicle
 from qt_msgs.msg import (ControlEffort, DisturbanceEstimate, MotorCommand, RotorFaultEstimate,
-                         SupervisorState)
+                         SupervisorState, TrajectorySetpoint)
 from qt_observer.ude import UdeObserver, applied_axis_inputs, table_5_1
 
 VEHICLE = load_vehicle('ardrone2')
@@ -60,16 +60,21 @@ class Probe:
         self.odom = node.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
         self.command = node.create_publisher(MotorCommand, 'motors/command', qos.LOCKSTEP)
         self.nominal = node.create_publisher(ControlEffort, 'control/nominal', qos.LOCKSTEP)
+        self.reference = node.create_publisher(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
 
     def connected(self):
         return spin_until(self.executor, lambda: all(
-            p.get_subscription_count() for p in (self.odom, self.command, self.nominal)))
+            p.get_subscription_count()
+            for p in (self.odom, self.command, self.nominal, self.reference)))
 
     def steps(self, ks, odom=odometry):
         for k in ks:
             self.odom.publish(odom(k))
             self.command.publish(hover_command(k))
             self.nominal.publish(nominal(k))
+            setpoint = stamp(TrajectorySetpoint(), k)
+            setpoint.position.z = 1.0
+            self.reference.publish(setpoint)
         total = ks[-1] + 1
         assert spin_until(self.executor, lambda: all(
             len(a) >= total for a in self.answers.values())), \

@@ -163,3 +163,42 @@ def test_constrained_variant_answers_toward_the_goal(ros_node, start_node):
     references = probe.steps(range(0, 121))
     assert distance(references[0], GOAL) < math.dist((0.0, 0.0, 1.0), GOAL)
     assert math.dist(probe.position, GOAL) < math.dist((0.0, 0.0, 1.0), GOAL) - 0.05
+
+
+HELIX = ('{kind: vertical_helix, center: [0.0, 0.0], radius: 1.0, omega: 0.5, '
+         'heights: [[0.0, 1.0], [10.0, 2.0]], start: 1.2}')
+
+
+def test_path_is_held_before_its_start_then_followed(ros_node, start_node):
+    """Given ``path`` (a vertical helix starting at 1.2 s from (1, 0, 1)) and the follower at
+    (0, 0, 1), the references first head for the path's first point (hold), then, once the
+    path runs, move on along the circle (y grows, toward the path's point at 0.5 m/s); a goal
+    arriving meanwhile is refused (the path wins)."""
+    node, executor = ros_node
+    probe = Probe(node, executor)
+    process = start_node('qt_planner', 'replanner', '-p', f"path:='{HELIX}'")  # YAML text
+    assert probe.connected()
+    early = probe.steps(range(0, 100))  # plans at 0 and 0.1 s see the hold alone (to 1.1 s)
+    assert early[0].position.x > 0  # toward (1, 0, 1)
+    assert all(r.position.y == 0.0 and r.position.z == pytest.approx(1.0) for r in early)
+    probe.send_goal(-2.0, 0.0, 1.0)
+    later = probe.steps(range(100, 1801))  # to 3.6 s
+    x, y = later[-1].position.x, later[-1].position.y
+    angle = math.atan2(y, x)  # the path's angle at 3.6 s is 0.5 (3.6 - 1.2) = 1.2 rad
+    assert 0.8 < angle < 1.5 and later[-1].position.z > 1.1, (x, y, later[-1].position.z)
+    assert math.dist(probe.position[:2], (math.cos(1.2), math.sin(1.2))) < 0.3
+    assert process.poll() is None
+    process.terminate()
+    output, _ = process.communicate(timeout=10)
+    assert 'following the path' in output and 'refused' in output, output
+
+
+@pytest.mark.parametrize('value, accepted', [
+    ('{kind: spiral}', 'kind'),
+    ('{kind: circle, center: [30.0, 0.0, 1.0], radius: 1.0, omega: 1.0}', 'geofence'),
+])
+def test_bad_path_exits_at_once_naming_it(start_node, value, accepted):
+    process = start_node('qt_planner', 'replanner', '-p', f"path:='{value}'")
+    output, _ = process.communicate(timeout=20)
+    assert process.returncode == 2, output
+    assert "'path'" in output and accepted in output, output

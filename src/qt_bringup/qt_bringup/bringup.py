@@ -7,6 +7,11 @@ until the plant reports the scenario's duration reached, stops the nodes (the re
 that it drains), and writes ``summary.json`` beside the bag. ``Run(..., record=False)`` starts
 no recorder (for benchmarks); the wall time from START to finished is kept in
 ``Run.flight_wall_time``.
+
+A node that dies fails the run. Normally it also ends the flight at once; the nodes named in
+the environment variable ``QT_RUN_FLY_ON_DEATH`` (comma-separated, e.g. ``controller``, for
+tests of what the others do without it) instead have their death recorded in the summary's
+problems while the flight goes on to the scenario's duration.
 """
 import json
 import os
@@ -112,6 +117,9 @@ class Run:
         self.flight_wall_time = None  # [s] wall time from START to the plant's finished
         self.interrupted = False
         self.problems = []
+        self.fly_on_death = {name.strip() for name in
+                             os.environ.get('QT_RUN_FLY_ON_DEATH', '').split(',') if name.strip()}
+        self.reported_dead = set()
 
     # -- set-up ------------------------------------------------------------------------
 
@@ -159,8 +167,16 @@ class Run:
     def dead_nodes(self):
         return {name: p.poll() for name, p in self.processes.items() if p.poll() is not None}
 
-    def check_alive(self):
+    def check_alive(self, flying=False):
         dead = self.dead_nodes()
+        if flying:  # a death the flight goes on without: record it once
+            for name in sorted(set(dead) & self.fly_on_death - self.reported_dead):
+                self.reported_dead.add(name)
+                self.problems.append(f'{name} died during the run (exit status {dead[name]}); '
+                                     f'the flight went on without it\n'
+                                     f'{self.processes[name].tail()}')
+            dead = {name: status for name, status in dead.items()
+                    if name not in self.fly_on_death}
         if dead:
             details = '\n'.join(f'--- {name} exited with status {status}; last lines of its log:\n'
                                 f'{self.processes[name].tail()}' for name, status in dead.items())
@@ -205,7 +221,7 @@ class Run:
         wall_limit = time.monotonic() + 30.0 + duration / MIN_REAL_TIME_FACTOR
         last_step, last_progress = -1, time.monotonic()
         while not (self.status is not None and self.status.finished):
-            self.check_alive()
+            self.check_alive(flying=True)
             if self.interrupted:
                 return
             executor.spin_once(timeout_sec=0.05)

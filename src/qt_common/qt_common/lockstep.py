@@ -105,21 +105,25 @@ class LockstepSync:
 
 
 class _Housekeeping:
-    """The node's other work (parameter services, timers, /clock), checked cheaply.
+    """The node's other work (parameter services, timers, /clock, QoS events), checked cheaply.
 
     A stock executor's ``spin_once`` rebuilds its wait set for every call (about 0.3 ms even
     with nothing to do); so a small kept wait set is polled first, and the executor runs only
-    when one of those entities is ready.
+    when one of those entities is ready, or every time when the node has QoS event handlers
+    (waitables, e.g. a liveliness callback), which that wait set cannot hold.
     """
 
     def __init__(self, node, executor):
         self.executor = executor
         self.clock = [s for s in node.subscriptions if s.topic_name == '/clock']
         self.timers, self.services = list(node.timers), list(node.services)
+        self.has_waitables = bool(list(node.waitables))
         self.wait_set = _rclpy.WaitSet(len(self.clock), 0, len(self.timers), 0,
                                        len(self.services), 0, node.context.handle)
 
     def ready(self):
+        if self.has_waitables:
+            return True
         wait_set = self.wait_set
         wait_set.clear_entities()
         for sub in self.clock:

@@ -37,7 +37,11 @@ the first move is applied, xi_r(k) = xi_r(k-1) + dU(k|k), and kept for the next 
 
 The desired trajectory P_d is the thesis's straight line from the current position to the goal
 at a given speed, discretized over the horizon; toward a moving target, the line runs to the
-target's constant-velocity prediction and follows it once it is caught.
+target's constant-velocity prediction and follows it once it is caught. A path (section 4.1.1's
+helix; anything with ``at(t)`` giving position and velocity, such as qt_planner.paths) is
+followed the same way, with the path itself, sampled at the horizon's times, as the prediction:
+where the vehicle is on the path, P_d is the path; knocked off it, P_d is the line back to it at
+``speed`` (which must exceed the path's speed for the line to catch up).
 
 Beyond the thesis (its future work): a constrained variant with bounds on the predicted
 velocity, on the acceleration (the model's at the sample times and the tilt the controller
@@ -102,7 +106,7 @@ class Plan:
     predicted_velocities: np.ndarray
     desired_positions: np.ndarray
     desired_velocities: np.ndarray
-    goal: tuple        # [m] the goal, or the target position (with offset) now
+    goal: tuple        # [m] the goal, the target position (with offset) or the path's point now
     constrained: bool  # solved as the constrained QP
     feasible: bool     # False: the QP was infeasible and its state bounds were softened
     solve_time: float  # [s] wall time of the solve (QR product or QP)
@@ -411,7 +415,27 @@ def target_reference(position, target_position, target_velocity, speed, dt, hp, 
     target at steps 1 .. H_p is p + v i dt (clipped into the geofence ``fence`` if given)."""
     steps = dt * np.arange(1, hp + 1)[:, None]
     points = np.asarray(target_position, float) + steps * np.asarray(target_velocity, float)
-    velocities = np.broadcast_to(np.asarray(target_velocity, float), (hp, AXES)).copy()
+    velocities = np.broadcast_to(np.asarray(target_velocity, float), (hp, AXES))
+    return predicted_reference(position, points, velocities, speed, dt, fence)
+
+
+def path_reference(position, path, t, speed, dt, hp, fence=None):
+    """The line toward a path sampled at the prediction times t + i dt, i = 1 .. H_p, then the
+    path itself: :func:`target_reference` with the path as the target's prediction. ``path``
+    has ``at(t)`` returning an object with ``position`` and ``velocity`` (qt_planner.paths)."""
+    samples = [path.at(t + dt * i) for i in range(1, hp + 1)]
+    points = np.array([s.position for s in samples], dtype=float).reshape(hp, AXES)
+    velocities = np.array([s.velocity for s in samples], dtype=float).reshape(hp, AXES)
+    if not (np.all(np.isfinite(points)) and np.all(np.isfinite(velocities))):
+        raise ValueError(f'MPC: the path is not finite over the horizon from t = {t} s')
+    return predicted_reference(position, points, velocities, speed, dt, fence)
+
+
+def predicted_reference(position, points, velocities, speed, dt, fence=None):
+    """:func:`chase_reference` toward predicted ``points`` (step 1 .. H_p) with their
+    ``velocities``, the points clipped into the geofence ``fence`` if given."""
+    points = np.array(points, dtype=float)
+    velocities = np.array(velocities, dtype=float)
     if fence is not None:
         lo, hi = np.asarray(fence[0]), np.asarray(fence[1])
         outside = (points < lo) | (points > hi)
@@ -483,7 +507,7 @@ class MpcPlanner:
         self._build_bound_maps()
         self.reference = None           # xi_r(k-1), the last applied position reference
         self.velocity_reference = None  # xi_r'(k-1)
-        self.goal = None                # ('goal', point) or ('target', Target)
+        self.goal = None                # ('goal', point), ('target', Target) or ('path', path)
         self.last_plan = None
         self._predicted_next = None     # the last plan's state at t + dt
 
@@ -615,11 +639,28 @@ class MpcPlanner:
                 x[OUTPUTS:] = extra
         return x
 
-    def _desired(self, position, goal):
+    def _check_path(self, t, path):
+        try:
+            point = np.asarray(path.at(t).position, dtype=float).reshape(-1)
+        except (TypeError, ValueError, AttributeError) as error:
+            raise ValueError(f'MPC: path {path!r} rejected: at({t}) gives no position '
+                             f'({error}); keeping the last valid plan') from None
+        if point.shape != (AXES,) or not np.all(np.isfinite(point)):
+            raise ValueError(f'MPC: path rejected: its point at t = {t} s must be 3 finite '
+                             f'numbers, got {point}; keeping the last valid plan')
+        if not self._inside(point):
+            raise ValueError(f'MPC: path rejected: its point {tuple(float(v) for v in point)} '
+                             f'at t = {t} s is outside the geofence {self.params.geofence}; '
+                             f'keeping the last valid plan')
+        return ('path', path)
+
+    def _desired(self, t, position, goal):
         p = self.params
         kind, value = goal
         if kind == 'goal':
             return line_reference(position, value, p.speed, p.dt, p.hp)
+        if kind == 'path':
+            return path_reference(position, value, t, p.speed, p.dt, p.hp, p.geofence)
         return target_reference(position, value.position, value.velocity, p.speed, p.dt, p.hp,
                                 p.geofence)
 
@@ -627,18 +668,23 @@ class MpcPlanner:
 
     def plan(self, t, state, goal=None, *, target=None):
         """Replan at time ``t`` [s] from ``state`` (see :meth:`model_state`) toward ``goal``
-        (x, y, z) or ``target`` (a :class:`Target` or (position, velocity)); with neither,
-        toward the last valid one. Returns a :class:`Plan` and applies its first move."""
+        (x, y, z) or ``target`` (a :class:`Target` or (position, velocity), or a path: an
+        object with ``at(t)``, followed as sampled at the horizon's times, no target offset);
+        with neither, toward the last valid one. Returns a :class:`Plan` and applies its first
+        move."""
         if goal is not None and target is not None:
             raise ValueError('MPC: give a goal or a target, not both')
         if isinstance(t, bool) or not isinstance(t, numbers.Real) or not math.isfinite(t):
             raise ValueError(f'MPC: time {t!r} must be a finite number [s]')
         if goal is not None:
             new_goal = self._check_goal(goal)
+        elif target is not None and hasattr(target, 'at'):
+            new_goal = self._check_path(t, target)
         elif target is not None:
             new_goal = self._check_target(target)
         elif self.goal is not None:
-            new_goal = self.goal
+            new_goal = self._check_path(t, self.goal[1]) if self.goal[0] == 'path' \
+                else self.goal
         else:
             raise ValueError('MPC: no goal or target yet')
         x = self.model_state(state)
@@ -648,7 +694,7 @@ class MpcPlanner:
         reference = self.reference
         if reference is None:  # first step: the controller was holding where the vehicle is
             reference = position if fence is None else np.clip(position, fence[0], fence[1])
-        desired_pos, desired_vel = self._desired(position, new_goal)
+        desired_pos, desired_vel = self._desired(t, position, new_goal)
         # the velocity reference: the path's velocity over each interval, held after H_u - 1
         # like the whole input P_r = [xi_r, xi_r'] (a jump of it later in the horizon would be
         # an acceleration step of kd dv that the held position reference could not offset);
@@ -690,7 +736,8 @@ class MpcPlanner:
             predicted_positions=predicted[:, :AXES],
             predicted_velocities=predicted[:, AXES:OUTPUTS],
             desired_positions=desired_pos, desired_velocities=desired_vel,
-            goal=tuple(float(v) for v in (new_goal[1] if new_goal[0] == 'goal'
+            goal=tuple(float(v) for v in (new_goal[1] if new_goal[0] == 'goal' else
+                                          new_goal[1].at(t).position if new_goal[0] == 'path'
                                           else new_goal[1].position)),
             constrained=p.constrained, feasible=feasible, solve_time=solve_time)
         self.reference = references[0].copy()  # receding horizon: P_r(k) = P_r(k-1) + dU(k|k)

@@ -125,7 +125,7 @@ class Relay(Node):
     def _setup_controller(self):
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         self.sync = LockstepSync(step_period_ns(control_rate), {'reference': StampedInput(1)})
-        self.publisher = self.create_publisher(ControlEffort, 'control/nominal', qos.LOCKSTEP)
+        self.publisher = self.create_publisher(ControlEffort, 'control/nominal', qos.LIVELY)
         self.create_subscription(Odometry, 'odom', self.on_odom_controller, qos.LOCKSTEP)
         self.create_subscription(TrajectorySetpoint, 'reference', self.on_reference,
                                  qos.LOCKSTEP)
@@ -152,7 +152,7 @@ class Relay(Node):
 
     def _setup_allocator(self):
         self.publisher = self.create_publisher(MotorCommand, 'motors/command', qos.LOCKSTEP)
-        self.create_subscription(ControlEffort, 'control/nominal', self.on_effort, qos.LOCKSTEP)
+        self.create_subscription(ControlEffort, 'control/nominal', self.on_effort, qos.LIVELY)
 
     def on_effort(self, effort):
         msg = MotorCommand()

@@ -6,7 +6,25 @@ and ``wrench_qp`` (see qt_control/allocation.py). Every command it publishes is 
 within [0, 1]. A non-finite effort or a solver failure is replaced by the safe command: the
 last good motor command for ``hold_steps`` steps, then all rotors at ``descent_fraction`` of
 the hover command (a slow level descent), with an error log and a count.
+
+Controller death: the node also subscribes ``odom``, and ``control/nominal`` with the
+liveliness lease of qos.LIVELY. Once a first ``control/nominal`` has come (before it, a slow
+start is waited for, as lockstep wants), the controller counts as dead when the middleware
+reports its publisher lost (a killed process: within the 0.5 s lease, whatever the load, since
+the middleware's own threads assert a live publisher's liveliness) or, for a controller that is
+alive but hung, when none has come for ``controller_timeout`` wall seconds while a state stamped
+t_k waits for its command. It then logs an error once, counts it, and answers each state
+stamped t_k itself with a command stamped t_k from the controlled descent of
+qt_control/descent.py (level, sink at ``descent_speed``, motors stopped once on the ground),
+allocated in its mode under the motor bounds, flagged ``safe_fallback`` with the reason in
+``status``. A ``control/nominal`` arriving again ends the descent; steps already answered are
+not answered twice. A slow controller on a loaded machine is waited for, as lockstep wants.
 """
+import collections
+import math
+import time
+
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
 from qt_common import qos
@@ -15,7 +33,11 @@ from qt_common.node_main import main_for
 from qt_common.params import declare
 from qt_common.vehicle import load_vehicle
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
+from qt_common.conventions import stamp_to_ns
+from qt_common.state import state_from_odometry
 from qt_control.allocation import MODES, AllocationError, MotorAllocator
+from qt_control.descent import DescentGains, descent_wrench
+from nav_msgs.msg import Odometry
 from qt_msgs.msg import ControlEffort, MotorCommand, SupervisorState
 
 
@@ -41,6 +63,15 @@ class Allocator(LockstepNode, Node):
         self.input_timeout = declare(self, 'input_timeout', 2.0,
                                      'lockstep wait for a missing input before going on '
                                      'without it', 's', 0.01, 60.0)
+        self.controller_timeout = declare(
+            self, 'controller_timeout', 3.0, 'wall time without control/nominal from a live '
+            '(hung) controller, while a state waits for its command, before the controlled '
+            'descent takes over (a lost controller is detected by liveliness)', 's', 0.05, 60.0)
+        descent_speed = declare(self, 'descent_speed', 0.5,
+                                'sink rate of the controlled descent', 'm/s', 0.1, 2.0)
+        self.descent_gains = DescentGains(speed=descent_speed,
+                                          touchdown_speed=min(0.2, descent_speed))
+        self.vehicle = vehicle
         self.allocator = MotorAllocator(vehicle)
         self.effectiveness = (1.0,) * MOTOR_COUNT
         inputs = {}
@@ -51,8 +82,21 @@ class Allocator(LockstepNode, Node):
         self.last_good = None
         self.bad_streak = 0
         self.bad_inputs = 0
+        # controller-death descent
+        self.last_answered = -1           # [ns] stamp of the last motors/command published
+        self.last_nominal = None          # wall time the last control/nominal came (None: none
+                                          # yet: the watchdog is armed by the first one, so a
+                                          # slow first step of the controller is waited for)
+        self.pending = collections.OrderedDict()  # stamp -> (odom, wall time it came)
+        self.descending = False
+        self.landed = False
+        self.controller_lost = False      # the middleware reported the controller's publisher lost
+        self.silences = 0
         self.publisher = self.create_publisher(MotorCommand, 'motors/command', qos.LOCKSTEP)
-        self.create_subscription(ControlEffort, 'control/nominal', self.on_trigger, qos.LOCKSTEP)
+        self.create_subscription(
+            ControlEffort, 'control/nominal', self.on_trigger, qos.LIVELY,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
+        self.create_subscription(Odometry, 'odom', self.on_odom, qos.LOCKSTEP)
         if self.use_observer:
             self.create_subscription(ControlEffort, 'control/compensation',
                                      lambda m: self.on_input('compensation', m), qos.LOCKSTEP)
@@ -61,9 +105,105 @@ class Allocator(LockstepNode, Node):
         self.get_logger().info(f'mode {self.mode} for {vehicle.name}'
                                f'{", with the observer" if self.use_observer else ""}')
 
+    def on_trigger(self, msg):
+        self.last_nominal = time.monotonic()
+        if self.descending:
+            self.descending = False
+            self.get_logger().warn('control/nominal again: controlled descent ended, '
+                                   'allocating the controller\'s effort')
+        if stamp_to_ns(msg.header.stamp) <= self.last_answered:
+            return  # that step was answered by the descent already
+        super().on_trigger(msg)
+
     def on_step(self, stamp, nominal, inputs):
-        self.publisher.publish(self.command(nominal, inputs.get('compensation'),
-                                            inputs.get('supervisor')))
+        if stamp <= self.last_answered:
+            return
+        self.publish(stamp, self.command(nominal, inputs.get('compensation'),
+                                         inputs.get('supervisor')))
+
+    def publish(self, stamp, msg):
+        self.publisher.publish(msg)
+        self.last_answered = stamp
+        pending = self.pending
+        while pending and next(iter(pending)) <= stamp:
+            pending.popitem(last=False)
+
+    # -- controller death ------------------------------------------------------------------
+    def on_liveliness(self, info):
+        lost = info.alive_count == 0 and self.last_nominal is not None
+        if lost and not self.controller_lost:
+            self.get_logger().error('control/nominal publisher lost (liveliness)')
+        self.controller_lost = lost
+
+    def on_odom(self, msg):
+        stamp = stamp_to_ns(msg.header.stamp)
+        if stamp <= self.last_answered:
+            return
+        self.pending[stamp] = (msg, time.monotonic())
+        while len(self.pending) > 1000:
+            self.pending.popitem(last=False)
+        if self.descending:
+            self.answer_pending()
+
+    def on_idle(self):
+        super().on_idle()
+        if self.descending or not self.pending or self.last_nominal is None:
+            return
+        now = time.monotonic()
+        waited = now - max(self.last_nominal, next(iter(self.pending.values()))[1])
+        if self.controller_lost or waited > self.controller_timeout:
+            self.descending = True
+            self.landed = False
+            self.silences += 1
+            silent = now - self.last_nominal
+            self.get_logger().error(f'controller silent for {silent:.2f} s: controlled descent '
+                                    f'({self.silences} time{"s" if self.silences > 1 else ""})')
+            self.answer_pending()
+
+    def answer_pending(self):
+        while self.pending:
+            stamp, (odom, _) = next(iter(self.pending.items()))
+            self.publish(stamp, self.descent_command_for(odom))
+
+    def descent_command_for(self, odom):
+        """The motors/command of the controlled descent for the state ``odom``."""
+        msg = MotorCommand()
+        msg.header.stamp = odom.header.stamp
+        msg.header.frame_id = 'base_link'
+        msg.mode = self.mode
+        msg.scale = [1.0] * MOTOR_COUNT
+        msg.safe_fallback = True
+        try:
+            state = state_from_odometry(odom)
+        except ValueError:
+            state = None
+        if state is not None and not self.landed:
+            descent = descent_wrench(state, self.vehicle, self.descent_gains)
+            if descent.landed:
+                self.landed = True
+                self.get_logger().error('controlled descent: on the ground, motors stopped')
+        if self.landed:
+            msg.command = [0.0] * MOTOR_COUNT
+            msg.status = 'controller silent: controlled descent landed, motors stopped'
+            return msg
+        if state is None:
+            msg.command = list(self.descent_command)
+            msg.status = 'controller silent, unusable odometry: level descent'
+            return msg
+        try:
+            allocation = self.allocator.allocate(list(descent.wrench), self.mode)
+        except AllocationError as error:
+            msg.command = list(self.descent_command)
+            msg.status = f'controller silent, {error}: level descent'
+            return msg
+        command = [min(1.0, max(0.0, c)) if math.isfinite(c) else 0.0
+                   for c in allocation.command]
+        msg.command = command
+        msg.saturated = list(allocation.saturated)
+        msg.scale = [float(v) for v in allocation.scale]
+        msg.status = (f'controller silent: controlled descent at '
+                      f'{-descent.speed_wanted:.2f} m/s')
+        return msg
 
     def follow_supervisor(self, supervisor):
         """Allocate with the rotor effectiveness the supervisor assumes; give up yaw then."""

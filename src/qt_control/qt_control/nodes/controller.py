@@ -157,7 +157,7 @@ class Controller(LockstepNode, Node):
         self.sync = LockstepSync(step_period_ns(control_rate), inputs, lockstep)
         self.last_output = ControlOutput(0.0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
         self.invalid_steps = 0
-        self.publisher = self.create_publisher(ControlEffort, 'control/nominal', qos.LOCKSTEP)
+        self.publisher = self.create_publisher(ControlEffort, 'control/nominal', qos.LIVELY)
         self.create_subscription(Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
         self.create_subscription(TrajectorySetpoint, 'reference',
                                  lambda m: self.on_input('reference', m), qos.LOCKSTEP)

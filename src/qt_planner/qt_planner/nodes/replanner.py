@@ -13,6 +13,13 @@ and the last valid plan is kept. With ``follow_target`` the MPC plans toward ``t
 (plus ``target_offset``), predicted at constant velocity from its stamp to t_k; in lockstep the
 target is waited for every ``target_period_steps`` steps (the plant publishes it at 100 Hz),
 and if it does not come within ``input_timeout`` the node goes on without it.
+
+With ``path`` (a scenario's ``path:`` as YAML text, qt_planner.paths; the bring-up passes it)
+the MPC follows the path instead (section 4.1.1's helix): its desired trajectory over the
+horizon is the path sampled at the prediction times, chased like a moving target's prediction
+(the line toward it at ``speed`` while the vehicle is off it). Before the path's start that is
+the path's first point, held. The heading reference is then the path's (``yaw`` is unused).
+``path`` excludes ``follow_target``; goals arriving on ``goal`` are then refused.
 """
 import dataclasses
 import math
@@ -21,6 +28,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.node import Node
+import yaml
 
 from qt_common import qos
 from qt_common.conventions import WORLD_FRAME, ns_to_stamp, quaternion_from_euler
@@ -31,6 +39,7 @@ from qt_common.params import ParameterError, declare
 from qt_common.state import is_finite_state, state_from_odometry
 from qt_msgs.msg import TrajectorySetpoint
 from qt_planner.mpc import PRESETS, MpcPlanner, Target
+from qt_planner.paths import path_from_config
 
 DEFAULT_GEOFENCE = [-20.0, -20.0, 0.0, 20.0, 20.0, 10.0]
 
@@ -72,7 +81,13 @@ class Replanner(LockstepNode, Node):
         target_period = declare(self, 'target_period_steps', 5,
                                 'target/odom comes every this many control steps', 'steps',
                                 1, 10000)
+        path_text = declare(self, 'path', '',
+                            'path to follow, YAML {kind: circle|helix|vertical_helix, ...} '
+                            '(qt_planner.paths); empty: none')
         base = PRESETS[preset]
+        speed = declare(self, 'speed', base.speed,
+                        'speed of the line toward the goal, target or path (above the '
+                        "target's or path's speed for the line to catch up)", 'm/s', 0.01, 20.0)
         default_period = max(1, round(base.dt * control_rate))
         self.replan_period = declare(self, 'replan_period_steps', default_period,
                                      'replan every this many control steps (default: the '
@@ -85,11 +100,24 @@ class Replanner(LockstepNode, Node):
                 base, constrained=constrained,
                 max_velocity=max_velocity if max_velocity > 0 else None,
                 max_acceleration=max_acceleration if max_acceleration > 0 else None,
-                geofence=(tuple(fence[:3]), tuple(fence[3:])), target_offset=tuple(offset))
+                geofence=(tuple(fence[:3]), tuple(fence[3:])), target_offset=tuple(offset),
+                speed=speed)
         except ValueError as error:
             raise ParameterError(f"replanner: parameters 'constrained', 'max_velocity', "
                                  f"'max_acceleration', 'geofence' refused: {error}")
         self.planner = MpcPlanner(params)
+        self.followed = None
+        if path_text.strip():
+            try:
+                self.followed = path_from_config(yaml.safe_load(path_text))
+                self.planner._check_path(self.followed.start, self.followed)
+            except (ValueError, yaml.YAMLError) as error:
+                raise ParameterError(f"replanner: parameter 'path' refused: {error} (a YAML "
+                                     '{kind: circle|helix|vertical_helix, ...}, inside the '
+                                     'geofence)')
+            if self.follow_target:
+                raise ParameterError("replanner: parameters 'path' and 'follow_target' "
+                                     'exclude each other')
         try:
             self.planner._check_goal(goal)
         except ValueError as error:
@@ -116,7 +144,9 @@ class Replanner(LockstepNode, Node):
         self.get_logger().info(
             f'MPC preset {preset}{" constrained" if constrained else ""}, replanning every '
             f'{self.replan_period} steps, '
-            + ('following target/odom' if self.follow_target else f'goal {self.goal}')
+            + ('following target/odom' if self.follow_target
+               else f'following the path from t = {self.followed.start:g} s' if self.followed
+               else f'goal {self.goal}')
             + f', {"lockstep" if lockstep else "real time"}')
 
     # -- inputs --------------------------------------------------------------------------
@@ -124,6 +154,9 @@ class Replanner(LockstepNode, Node):
     def on_goal(self, msg):
         p = msg.pose.position
         goal = (p.x, p.y, p.z)
+        if self.followed is not None:
+            self.get_logger().error(f'goal {goal} refused: following the path')
+            return
         try:
             self.planner._check_goal(goal)
         except ValueError as error:
@@ -156,7 +189,9 @@ class Replanner(LockstepNode, Node):
             if not is_finite_state(state):
                 raise ValueError('odom has non-finite values')
             prediction = self.target_now(stamp, target) if self.follow_target else None
-            if prediction is not None:
+            if self.followed is not None:
+                plan = self.planner.plan(t, state, target=self.followed)
+            elif prediction is not None:
                 plan = self.planner.plan(t, state, target=prediction)
             else:
                 plan = self.planner.plan(t, state, self.goal)  # checked when it arrived
@@ -198,7 +233,11 @@ class Replanner(LockstepNode, Node):
         msg.position.x, msg.position.y, msg.position.z = position
         msg.velocity.x, msg.velocity.y, msg.velocity.z = velocity
         # the MPC's model has no acceleration feed-forward: none is given (zero)
-        msg.yaw = self.yaw
+        if self.followed is not None:  # the heading is not planned: the path's own
+            point = self.followed.at(t)
+            msg.yaw, msg.yaw_rate = float(point.yaw), float(point.yaw_rate)
+        else:
+            msg.yaw = self.yaw
         return msg
 
     def path(self, stamp, plan):

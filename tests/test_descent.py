@@ -1,0 +1,165 @@
+"""The allocator's controlled descent core (qt_control/descent.py), on the real plant in-process.
+
+Closed loops: Quadrotor (qt_sim.dynamics) stepped at 1 kHz, the descent at 500 Hz, allocated with
+MotorAllocator in each bounded mode (as the allocator node does when the controller is silent).
+"""
+import math
+
+import numpy as np
+import pytest
+
+from qt_common.conventions import GRAVITY, quaternion_from_euler
+from qt_common.state import VehicleState
+from qt_common.vehicle import load_vehicle
+from qt_control.allocation import MotorAllocator
+from qt_control.descent import DescentGains, descent_wrench, sink_rate
+from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
+
+VEHICLE = load_vehicle('ardrone2')
+RATE = 500.0
+
+
+def state_at(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0), angles=(0.0, 0.0, 0.0),
+             rates=(0.0, 0.0, 0.0)):
+    return VehicleState(0, tuple(position), tuple(velocity), quaternion_from_euler(*angles),
+                        tuple(rates))
+
+
+def descend(mode='clip', position=(0.0, 0.0, 2.0), angles=(0.0, 0.0, 0.0),
+            velocity=(0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0), duration=10.0,
+            effectiveness=(1.0, 1.0, 1.0, 1.0)):
+    """Fly the descent from an airborne state (rotors at hover speed); returns (sim, log).
+
+    log columns: t [s], z [m], vz [m/s], tilt [rad], landed (0/1), min and max command.
+    """
+    sim = Quadrotor(VEHICLE, position=position)
+    sim.set_state(quaternion=quaternion_from_euler(*angles), velocity=velocity,
+                  angular_velocity=rates,
+                  rotor_speeds=commanded_rotor_speeds(VEHICLE, (VEHICLE.hover_command,) * 4))
+    allocator = MotorAllocator(VEHICLE)
+    dt = 1.0 / RATE
+    log, landed = [], False
+    for k in range(int(round(duration * RATE))):
+        state = VehicleState(round(k * dt * 1e9), sim.position, sim.velocity, sim.quaternion,
+                             sim.angular_velocity)
+        result = descent_wrench(state, VEHICLE)
+        landed = landed or result.landed
+        if landed:
+            command = (0.0,) * 4
+        else:
+            command = allocator.allocate(result.wrench, mode).command
+        assert all(math.isfinite(c) and 0.0 <= c <= 1.0 for c in command), command
+        sim.step(dt / 2, command)
+        sim.step(dt / 2, command)
+        log.append((k * dt, sim.position[2], sim.velocity[2], result.tilt, float(landed),
+                    min(command), max(command)))
+        if sim.crashed:
+            break
+    return sim, np.array(log)
+
+
+def test_level_still_vehicle_gets_hover_thrust_minus_the_sink_correction():
+    """Given the vehicle level and still at 1 m, the wrench has no torque and the thrust asks
+    for the sink rate: m (g - k v) below the hover thrust."""
+    gains = DescentGains()
+    result = descent_wrench(state_at(), VEHICLE, gains)
+    assert result.wrench[1:] == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+    assert result.wrench[0] == pytest.approx(
+        VEHICLE.mass * (GRAVITY - gains.vertical_gain * gains.speed))
+    assert result.speed_wanted == -gains.speed and not result.landed
+
+
+@pytest.mark.parametrize('angles', [(0.3, 0.0, 0.0), (0.0, -0.4, 1.0), (0.5, 0.5, -2.0)])
+def test_torque_rotates_a_tilted_vehicle_back_to_level(angles):
+    """Given a tilt about any axis (at any heading), the torque points against the tilt:
+    roll > 0 gives tau_x < 0, pitch > 0 gives tau_y < 0, and no yaw torque without yaw rate."""
+    roll, pitch, _ = angles
+    result = descent_wrench(state_at(angles=angles), VEHICLE)
+    _, tau_x, tau_y, tau_z = result.wrench
+    assert tau_x * roll <= 0.0 and tau_y * pitch <= 0.0
+    assert abs(tau_x) + abs(tau_y) > 0.0
+    assert tau_z == 0.0
+    assert result.tilt == pytest.approx(math.acos(math.cos(roll) * math.cos(pitch)))
+
+
+def test_rates_are_damped():
+    result = descent_wrench(state_at(rates=(1.0, -2.0, 0.5)), VEHICLE)
+    assert result.wrench[1] < 0 < result.wrench[2] and result.wrench[3] < 0
+
+
+def test_flare_slows_the_sink_near_the_ground():
+    gains = DescentGains(speed=0.5, touchdown_speed=0.2, flare_height=0.4)
+    assert sink_rate(2.0, gains) == 0.5
+    assert sink_rate(0.2, gains) == pytest.approx(0.35)
+    assert sink_rate(0.0, gains) == pytest.approx(0.2)
+
+
+def test_landed_only_near_the_ground_and_slow():
+    assert descent_wrench(state_at((0, 0, 0.0)), VEHICLE).landed
+    assert descent_wrench(state_at((0, 0, 0.02), velocity=(0.3, 0, -0.05)), VEHICLE).landed
+    assert not descent_wrench(state_at((0, 0, 0.02), velocity=(0, 0, -0.3)), VEHICLE).landed
+    assert not descent_wrench(state_at((0, 0, 0.2)), VEHICLE).landed
+    assert descent_wrench(state_at((0, 0, 0.0)), VEHICLE).wrench == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_non_finite_state_gives_a_finite_level_sink():
+    state = state_at()._replace(velocity=(0.0, math.nan, 0.0))
+    result = descent_wrench(state, VEHICLE)
+    assert all(math.isfinite(v) for v in result.wrench)
+    assert result.wrench[1:] == (0.0, 0.0, 0.0) and 0 < result.wrench[0] < VEHICLE.mass * GRAVITY
+
+
+def test_upside_down_and_extreme_states_stay_finite_and_bounded():
+    gains = DescentGains()
+    for angles in [(math.pi, 0.0, 0.0), (0.0, math.pi / 2, 0.0), (3.0, 1.0, 2.0)]:
+        result = descent_wrench(state_at(angles=angles, rates=(30.0, -30.0, 10.0),
+                                         velocity=(5.0, 5.0, -8.0)), VEHICLE, gains)
+        assert all(math.isfinite(v) for v in result.wrench)
+        assert 0.0 <= result.wrench[0] <= gains.max_thrust_ratio * VEHICLE.mass * GRAVITY
+
+
+def test_gains_are_checked():
+    with pytest.raises(ValueError):
+        DescentGains(speed=math.nan)
+    with pytest.raises(ValueError):
+        DescentGains(min_cos_tilt=0.0)
+
+
+@pytest.mark.parametrize('mode', ['clip', 'thesis_qp', 'wrench_qp'])
+def test_tilted_tumbling_vehicle_levels_then_sinks_at_the_rate_and_lands_softly(mode):
+    """Given the vehicle at 2 m, rolled 23 deg and pitched -17 deg, rolling at 1 rad/s, moving
+    0.5 m/s sideways and 0.3 m/s up, when the descent flies it, then it is level (tilt < 1 deg)
+    within 0.5 s, sinks at 0.5 m/s within 10 % on the way down, touches down below 0.3 m/s
+    (crash speed 1.5 m/s), is declared landed and stays on the ground without crashing."""
+    sim, log = descend(mode, angles=(0.4, -0.3, 0.5), velocity=(0.5, 0.0, 0.3),
+                       rates=(1.0, 0.0, 0.5))
+    t, z, vz, tilt, landed = log[:, 0], log[:, 1], log[:, 2], log[:, 3], log[:, 4]
+    assert not sim.crashed
+    assert tilt[t >= 0.5].max() < math.radians(1.0)
+    cruise = (z < 1.5) & (z > 0.6)
+    assert cruise.sum() > 0.5 * RATE
+    assert vz[cruise] == pytest.approx(-0.5, rel=0.1)
+    assert sim.impact_speed < 0.3
+    assert landed[-1] == 1.0 and sim.position[2] == 0.0 and sim.on_ground
+    first_landed = t[np.flatnonzero(landed)[0]]
+    assert 3.5 < first_landed < 6.0   # 2.3 m up, then about 1.6 m at 0.5 m/s and the flare
+
+
+def test_descends_with_a_rotor_loss_the_allocator_knows():
+    """Given 40 % LoE on M1 and an allocator built for it (what the supervisor passes on), the
+    descent still lands level and softly."""
+    sim = Quadrotor(VEHICLE, position=(0.0, 0.0, 1.5))
+    effectiveness = (0.6, 1.0, 1.0, 1.0)
+    sim.set_state(rotor_speeds=commanded_rotor_speeds(VEHICLE, (VEHICLE.hover_command,) * 4))
+    sim.rotor_loss_of_effectiveness[0] = 0.4
+    allocator = MotorAllocator(VEHICLE).degraded(effectiveness, give_up_yaw=True)
+    dt = 1.0 / RATE
+    landed = False
+    for k in range(int(8 * RATE)):
+        state = VehicleState(k, sim.position, sim.velocity, sim.quaternion, sim.angular_velocity)
+        result = descent_wrench(state, VEHICLE)
+        landed = landed or result.landed
+        command = (0.0,) * 4 if landed else allocator.allocate(result.wrench, 'wrench_qp').command
+        sim.step(dt / 2, command)
+        sim.step(dt / 2, command)
+    assert landed and not sim.crashed and sim.impact_speed < 0.3
