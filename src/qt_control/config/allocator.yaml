@@ -5,7 +5,8 @@
     mode: clip                 # inverse, clip, thesis_qp or wrench_qp (qt_control/allocation.py)
     hold_steps: 50             # [steps] last good command held after a non-finite effort
     descent_fraction: 0.95     # [1] then every rotor at this fraction of the hover command
-    controller_timeout: 0.5    # [s] wall time without control/nominal while a state waits for its
-                               # command: then a controlled descent (qt_control/descent.py),
-                               # well below the plant's command_timeout (2 s)
+    controller_timeout: 3.0    # [s] wall time without control/nominal from a live (hung)
+                               # controller while a state waits for its command: then a
+                               # controlled descent (qt_control/descent.py); a killed controller
+                               # is detected by the liveliness of control/nominal (qos.LIVELY)
     descent_speed: 0.5         # [m/s] sink rate of that descent (0.2 m/s in the last 0.4 m)
