@@ -182,6 +182,9 @@ def spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.01):
                 next_housekeeping = now + housekeeping_period
                 housekeeping.run()
     finally:
+        # Release the kept wait sets before the node's subscriptions are destroyed.
+        wait_set.destroy_when_not_in_use()
+        housekeeping.wait_set.destroy_when_not_in_use()
         executor.remove_node(node)
         executor.shutdown()
 

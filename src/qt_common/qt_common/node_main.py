@@ -1,4 +1,5 @@
 """The ``main()`` every node shares: start, spin lean, stop cleanly, never die silently."""
+import os
 import sys
 import traceback
 
@@ -44,7 +45,16 @@ def run_node(node_class, args=None):
 
 
 def main_for(node_class):
-    """A console-script entry point for ``node_class``."""
+    """A console-script entry point for ``node_class``.
+
+    The process ends with ``os._exit`` once the node is destroyed and rclpy shut down: the
+    interpreter's own teardown (garbage collection of native DDS, rclpy and solver objects in
+    no set order, while middleware threads may still run) now and then crashed a node after
+    its work was done (SIGSEGV when stopped), which a run reports as a failure.
+    """
     def main(args=None):
-        sys.exit(run_node(node_class, args))
+        status = run_node(node_class, args)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
     return main
