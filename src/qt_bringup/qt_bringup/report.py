@@ -96,6 +96,16 @@ def _labels(runs):
     return labels
 
 
+def _label_axes(axes, ylabels, title):
+    """Y labels and grids of stacked time plots, the time label, the legend and the title."""
+    for axis, label in zip(axes, ylabels):
+        axis.set_ylabel(label)
+        axis.grid(True)
+    axes[-1].set_xlabel('time [s]')
+    axes[0].legend(fontsize='small', loc='best')
+    axes[0].set_title(title)
+
+
 def _plots(runs, out_dir):
     import matplotlib
     matplotlib.use('Agg')
@@ -121,12 +131,7 @@ def _plots(runs, out_dir):
             axes[i].plot(tr['t'], tr['position'][:, i], color=c, label=run['label'])
             axes[i].plot(tr['t'], tr['reference'][:, i], color=c, linestyle='--',
                          label=f"{run['label']} reference")
-    for i, name in enumerate('xyz'):
-        axes[i].set_ylabel(f'{name} [m]')
-        axes[i].grid(True)
-    axes[-1].set_xlabel('time [s]')
-    axes[0].legend(fontsize='small', loc='best')
-    axes[0].set_title('Position')
+    _label_axes(axes, [f'{name} [m]' for name in 'xyz'], 'Position')
     finish(fig, 'position')
 
     # Attitude: roll, pitch, yaw from the quaternion (Figures 3.9, 3.14).
@@ -139,12 +144,8 @@ def _plots(runs, out_dir):
             axes[i].plot(tr['t'], np.degrees(tr['attitude'][:, i]), color=c, label=run['label'])
         axes[2].plot(tr['t'], np.degrees(qm.wrap_angle(tr['reference_yaw'])), color=c,
                      linestyle='--', label=f"{run['label']} reference")
-    for i, name in enumerate(('roll phi', 'pitch theta', 'yaw psi')):
-        axes[i].set_ylabel(f'{name} [deg]')
-        axes[i].grid(True)
-    axes[-1].set_xlabel('time [s]')
-    axes[0].legend(fontsize='small', loc='best')
-    axes[0].set_title('Attitude')
+    _label_axes(axes, [f'{name} [deg]' for name in ('roll phi', 'pitch theta', 'yaw psi')],
+                'Attitude')
     finish(fig, 'attitude')
 
     # Control inputs u1 (thrust) and u2-u4 (torques) (Figures 3.12, 3.13).
@@ -158,13 +159,8 @@ def _plots(runs, out_dir):
             for i in range(4):
                 axes[i].plot(t, u[:, i], color=c, linestyle=style,
                              label=f"{run['label']} {source}")
-    for i, name in enumerate(('u1 thrust [N]', 'u2 torque x [N m]', 'u3 torque y [N m]',
-                              'u4 torque z [N m]')):
-        axes[i].set_ylabel(name)
-        axes[i].grid(True)
-    axes[-1].set_xlabel('time [s]')
-    axes[0].legend(fontsize='small', loc='best')
-    axes[0].set_title('Control inputs')
+    _label_axes(axes, ('u1 thrust [N]', 'u2 torque x [N m]', 'u3 torque y [N m]',
+                       'u4 torque z [N m]'), 'Control inputs')
     finish(fig, 'inputs')
 
     # The tracked target in the image: raw centroid (4.21) and finite-difference velocity
@@ -182,13 +178,9 @@ def _plots(runs, out_dir):
                 axes[i + 2].plot(t, raw_rates[:, i], color=c, linestyle=':',
                                  label=f"{run['label']} finite difference")
                 axes[i + 2].plot(t, rates[:, i], color=c, label=f"{run['label']} Kalman")
-        for i, name in enumerate(('u [px]', 'v [px]', 'u rate [px/s]', 'v rate [px/s]')):
-            axes[i].set_ylabel(name)
-            axes[i].grid(True)
-        axes[-1].set_xlabel('time [s]')
-        axes[0].legend(fontsize='small', loc='best')
+        _label_axes(axes, ('u [px]', 'v [px]', 'u rate [px/s]', 'v rate [px/s]'),
+                    'Target in the image (detected frames)')
         axes[2].legend(fontsize='small', loc='best')
-        axes[0].set_title('Target in the image (detected frames)')
         finish(fig, 'target_track')
     return files
 

@@ -56,9 +56,6 @@ class Path:
         first = self._at(0.0)
         return PathPoint(first.position, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), first.yaw, 0.0)
 
-    def _at(self, tau):
-        raise NotImplementedError
-
 
 class Circle(Path):
     """Circle of section 3.2.1 in the horizontal plane, psi_d along the path or fixed."""
