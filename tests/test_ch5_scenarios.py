@@ -15,13 +15,15 @@ EVENT = 4.5      # [s] payload or fault of the hover scenarios
 RECOVERY = 3.0   # [s] after the event, the error must be back under 0.1 m
 
 
-def run(tmp_path_factory, scenario, *overrides):
+def run(tmp_path_factory, scenario, *overrides, passes=True):
+    """(run dir, summary) of ``scenario`` with ``--set`` ``overrides``; ``passes``: the
+    exit status says the scenario's success criteria passed (False: that they failed)."""
     out = tmp_path_factory.mktemp(scenario) / 'run'
     arguments = ['--out', str(out)]
     for override in overrides:
         arguments += ['--set', override]
     result = qt_run(scenario, *arguments)
-    assert result.returncode == 0, result.stderr[-3000:]
+    assert (result.returncode == 0) == passes, result.stderr[-3000:]
     return out, json.loads((out / 'summary.json').read_text())
 
 
@@ -118,3 +120,92 @@ def test_fault_observer_names_m1_within_half_a_second_and_estimates_its_loss(tra
     settled = loe[t >= fault + 2.0]
     assert np.abs(settled[:, 0] - 0.3).max() < 0.10
     assert np.abs(settled[:, 1:]).max() < 0.10
+
+
+# ---------------------------------------------------------------- critical faults: E_M
+def tilt_degrees(odometry):
+    """Angle [deg] between body z and world z of each odometry message."""
+    q = np.array([(m.pose.pose.orientation.x, m.pose.pose.orientation.y)
+                  for m in odometry])
+    return np.degrees(np.arccos(np.clip(1.0 - 2.0 * (q ** 2).sum(axis=1), -1.0, 1.0)))
+
+
+def touchdown(out):
+    """(time [s], tilt [deg] over the last 0.2 s before it, position) of the first contact."""
+    truth = read_messages(out / 'bag', ['/sim/ground_truth'])['/sim/ground_truth']
+    t, position = odometry_positions(truth)
+    tilt = tilt_degrees(truth)
+    first = np.flatnonzero(position[:, 2] <= 1e-3)[0]
+    before = (t > t[first] - 0.2) & (t <= t[first])
+    return t[first], tilt[before].max(), position[first]
+
+
+def modes(out):
+    """(stamps [s], mode numbers) of supervisor/state."""
+    states = read_messages(out / 'bag', ['/supervisor/state'])['/supervisor/state']
+    return stamps(states), np.array([m.mode for m in states])
+
+
+@pytest.fixture(scope='module')
+def emergency_runs(tmp_path_factory):
+    """{name: (run dir, summary)}: the 60 % fault with the architecture and with the plain
+    linear feedback, and the 50 % fault with its safe zone."""
+    return {
+        'loe60': run(tmp_path_factory, 'ch5_loe60_emergency'),
+        'loe60_plain': run(tmp_path_factory, 'ch5_loe60_emergency', 'observer.enabled=false',
+                           'observer.supervise=false', passes=False),
+        'loe50': run(tmp_path_factory, 'ch5_loe50_safe_zone'),
+    }
+
+
+def test_critical_fault_enters_the_emergency_mode_within_half_a_second(emergency_runs):
+    """Given 60 % LoE on M1 at 4.5 s, hovering at 2 m: SAFE before the fault, EMERGENCY
+    within 0.5 s of it, then LANDING and LANDED, in that order (section 5.3's procedure)."""
+    t, mode = modes(emergency_runs['loe60'][0])
+    assert np.all(mode[t < EVENT] == 0)
+    entry = t[mode == 1].min()
+    assert EVENT < entry < EVENT + 0.5
+    order = [m for i, m in enumerate(mode) if i == 0 or m != mode[i - 1]]
+    assert order == [0, 1, 3, 4]
+    # Spinning, only the thrust part of u_zeta is fed back; the law is the spinning one.
+    bag = emergency_runs['loe60'][0] / 'bag'
+    messages = read_messages(bag, ['/control/compensation', '/control/nominal'])
+    spinning = (t >= entry + 0.01) & (mode != 4)
+    compensation = [m for m, s in zip(messages['/control/compensation'], spinning) if s]
+    assert any(m.thrust != 0.0 for m in compensation)
+    assert all((m.torque.x, m.torque.y, m.torque.z) == (0.0, 0.0, 0.0) for m in compensation)
+    laws = {m.law for m, s in zip(messages['/control/nominal'], spinning) if s}
+    assert laws == {'thrust_direction'}
+
+
+@pytest.mark.parametrize('name', ['loe60', 'loe50'])
+def test_emergency_landing_touches_down_slowly_and_level(emergency_runs, name):
+    """The emergency landing ends on the ground without a crash: vertical speed at impact
+    under 1 m/s and tilt under 30 deg in the last 0.2 s before the touchdown."""
+    out, summary = emergency_runs[name]
+    assert summary['crashed'] is False
+    assert summary['max_impact_speed'] < 1.0
+    _, tilt, _ = touchdown(out)
+    assert tilt < 30.0
+    t, mode = modes(out)
+    assert mode[-1] == 4  # LANDED
+
+
+def test_safe_zone_is_reached_before_landing(emergency_runs):
+    """Given 50 % LoE on M1 and the safe zone (2, 0, 2): SAFE_ZONE is entered, and the
+    vehicle touches down within 0.2 m of (2, 0)."""
+    out, _ = emergency_runs['loe50']
+    _, mode = modes(out)
+    assert 2 in mode
+    _, _, position = touchdown(out)
+    assert np.hypot(position[0] - 2.0, position[1]) < 0.2
+
+
+def test_plain_linear_feedback_crashes_on_the_critical_fault(emergency_runs):
+    """Given the same 60 % fault with the plain linear feedback (no observer, no supervisor):
+    the vehicle crashes (Figure 5.34's dotted line), and the bag records it."""
+    out, summary = emergency_runs['loe60_plain']
+    assert summary['crashed'] is True
+    assert summary['modes_entered'] == ['SAFE']
+    statuses = read_messages(out / 'bag', ['/sim/status'])['/sim/status']
+    assert statuses[-1].crashed and statuses[-1].crash_reason

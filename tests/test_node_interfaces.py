@@ -76,7 +76,8 @@ def supervisor_state(stamp_ns, z, motors_off=False):
 
 
 @pytest.mark.parametrize('override, check', [
-    (dict(z=1.0), lambda m: m.valid and m.thrust < 0.42 * 9.8 and m.torque.z > 0),
+    (dict(z=1.0), lambda m: m.valid and m.thrust < 0.42 * 9.8 and m.torque.z > 0
+     and m.law == 'thrust_direction'),
     (dict(z=1.0, motors_off=True), lambda m: m.valid and m.thrust == 0.0),
     (dict(z=math.nan), lambda m: not m.valid and 'supervisor' in m.status
      and math.isfinite(m.thrust)),
@@ -86,7 +87,7 @@ def test_controller_obeys_the_supervisor_override_of_the_step_before(
     """Given use_supervisor, the vehicle hovering at its nominal set-point (2 m) and at step 1
     the supervisor/state of step 0 with an emergency override: the controller flies the
     override (set-point 1 m below: less than hover thrust; psi_dot_d = 10 rad/s: a positive yaw
-    torque), stops the motors when told (LANDED), and holds a finite output on a non-finite
+    torque) with the spinning vehicle's law (yaw-rate mode: thrust_direction), stops the motors when told (LANDED), and holds a finite output on a non-finite
     override."""
     node, executor = ros_node
     answers = []

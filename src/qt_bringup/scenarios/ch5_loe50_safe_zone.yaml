@@ -4,7 +4,7 @@
 # altitude, flies to the safe zone (2, 0, 2) and lands there.
 # The plain linear state feedback: --set observer.enabled=false --set observer.supervise=false
 description: hover at 2 m, 50% LoE on M1 at 4.5 s, fly to the safe zone (2, 0, 2) and land (section 5.3)
-duration: 20.0
+duration: 15.0
 seed: 1
 vehicle: ardrone2
 initial_state:
@@ -22,6 +22,6 @@ nodes:
   reference: {}
   controller: {law: linear_feedback, use_supervisor: true}
   observer: {enabled: true, safe_zone: [2.0, 0.0, 2.0]}
-  allocator: {mode: clip, use_observer: true}
+  allocator: {mode: wrench_qp, use_observer: true}
 success:
   no_crash: true

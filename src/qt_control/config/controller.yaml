@@ -17,6 +17,8 @@
     reference_period_steps: 1  # [steps] the reference comes every this many steps
     input_timeout: 2.0         # [s] wall time to wait for a missing input
     use_supervisor: false      # obey supervisor/state (an observer in the graph; ch5_* scenarios)
+    emergency_law: thrust_direction  # law in the supervisor's yaw-rate mode (spinning vehicle):
+                               # thrust_direction (qt_control/thrust_direction.py) or nominal
     linear_feedback:
       xy: [2.25, 2.4]          # [1/s^2, 1/s] horizontal position
       z: [4.0, 3.2]            # [1/s^2, 1/s] altitude

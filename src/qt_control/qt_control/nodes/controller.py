@@ -20,7 +20,10 @@ With ``use_supervisor`` (an observer runs in the graph) the node also subscribes
 computes step k in parallel). When it carries an override (the emergency modes of section
 5.3), the supervisor's set-point, velocity and yaw-rate mode replace the nominal reference
 (:func:`qt_control.law.supervised_reference`); ``motors_off`` (LANDED) gives zero thrust and
-torque.
+torque. In yaw-rate mode (yaw given up, the vehicle spins) ``emergency_law`` =
+``thrust_direction`` flies the override with :class:`qt_control.thrust_direction.
+ThrustDirectionFeedback` ((5.3)'s gains on the thrust direction: the Euler-angle laws lose
+a spinning vehicle); ``nominal`` keeps the configured law.
 """
 import dataclasses
 import math
@@ -38,6 +41,8 @@ from qt_common.state import is_finite_state, reference_from_setpoint, state_from
 from qt_common.vehicle import load_vehicle
 from qt_control.law import ControlOutput, Override, Reference, supervised_reference
 from qt_control.laws import LAWS
+from qt_control.linear_feedback import LinearFeedbackGains
+from qt_control.thrust_direction import ThrustDirectionFeedback
 from qt_control.ibvs import ImageTrack
 from qt_msgs.msg import ControlEffort, SupervisorState, TargetTrack, TrajectorySetpoint
 
@@ -154,6 +159,14 @@ class Controller(LockstepNode, Node):
             inputs['track'] = StampedInput(track_period)
         else:
             self.law = make_law(self, law_name, vehicle)
+        emergency = declare(self, 'emergency_law', 'thrust_direction',
+                            'law for the supervisor\'s yaw-rate mode (a spinning vehicle)',
+                            choices=('thrust_direction', 'nominal'))
+        if emergency == 'nominal':
+            self.emergency_law = self.law
+        else:
+            gains = self.law.gains if law_name == 'linear_feedback' else LinearFeedbackGains()
+            self.emergency_law = ThrustDirectionFeedback(vehicle, gains)
         self.sync = LockstepSync(step_period_ns(control_rate), inputs, lockstep)
         self.last_output = ControlOutput(0.0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
         self.invalid_steps = 0
@@ -180,6 +193,7 @@ class Controller(LockstepNode, Node):
     def effort(self, stamp, odom, setpoint, supervisor=None):
         """The law's output for one step, or the safe hold output with the reason."""
         problem = ''
+        law = self.law
         try:
             state = state_from_odometry(odom)
             if not is_finite_state(state):
@@ -194,9 +208,11 @@ class Controller(LockstepNode, Node):
                 if override is not None:
                     yaw = euler_from_quaternion(state.quaternion)[2]
                     reference = supervised_reference(override, yaw, reference.yaw)
-                output = self.law.update(state, reference)
+                    if override.yaw_rate_mode:
+                        law = self.emergency_law
+                output = law.update(state, reference)
             if not all(math.isfinite(v) for v in (output.thrust, *output.torque)):
-                raise ValueError(f'law {self.law.name} produced a non-finite output')
+                raise ValueError(f'law {law.name} produced a non-finite output')
         except ValueError as error:
             problem = str(error)
             output = self.last_output
@@ -209,7 +225,7 @@ class Controller(LockstepNode, Node):
         msg = ControlEffort()
         ns_to_stamp(stamp, msg.header.stamp)
         msg.header.frame_id = 'base_link'
-        msg.law = self.law.name
+        msg.law = law.name
         msg.thrust = output.thrust
         msg.torque.x, msg.torque.y, msg.torque.z = output.torque
         quaternion_to_ros(output.desired_quaternion, msg.desired_attitude)

@@ -25,7 +25,9 @@ Outputs, every step, stamped t_k (all on the LOCKSTEP QoS):
   supervisor does not allow compensation (estimation goes on); zeros with ``valid`` false and
   the reason in ``status`` when the step's inputs are missing or not finite. ``desired_attitude``
   carries the attitude-reference offset (d_roll, d_pitch, 0) that was fed back (identity when
-  none). Never NaN.
+  none). Never NaN. In the supervisor's yaw-rate mode (the emergency modes: yaw given up, the
+  vehicle spins) only the thrust part is fed back, the other axes' models being taken in the
+  spinning heading and body frames.
 * ``observer/disturbance`` (qt_msgs/DisturbanceEstimate): -b u_zeta, the lumped disturbance
   [m/s^2] on x, y, z (map) and [rad/s^2] on roll, pitch, yaw, whether fed back or not;
   ``enabled``: it is fed back at this step.
@@ -301,6 +303,13 @@ class Observer(LockstepNode, Node):
         jx, jy, _ = self.inertia
         ka = self.attitude_gain
         out = (u[2], u[3] + jx * ka * d_roll, u[4] + jy * ka * d_pitch, u[5])
+        override = self.decision.reference
+        if override is not None and override.yaw_rate_mode:
+            # Spinning (yaw given up): the x/y and attitude models are taken in the heading
+            # and body frames, where a disturbance fixed in the world turns at -r; their
+            # filtered estimates lag it by tens of degrees at r = 9 rad/s and would push the
+            # wrong way. Only the thrust (z, map frame) compensation is fed back.
+            out, d_roll, d_pitch = (u[2], 0.0, 0.0, 0.0), 0.0, 0.0
         if not _finite(out):
             raise ValueError(f'the compensation is not finite: {out}')
         return out, (d_roll, d_pitch)

@@ -1,0 +1,102 @@
+"""The linear feedback (5.3) on the thrust direction: the emergency modes' law for a spinning vehicle.
+
+Section 5.3's reconfiguration gives up yaw: the vehicle spins about its z axis (about 5 rad/s
+for the ardrone2 at 60 % LoE). (5.3) as written acts on the Euler angles and damps the body
+rates p, q towards zero. A tilt that is fixed in the world is seen from a body spinning at r
+as a tilt that turns at -r, with body rates of size r times the tilt: the damping then holds
+the tilt fixed in the body, so that it turns with the vehicle, and the gyroscopic torques
+(J_z - J_y) q r, (J_x - J_z) p r (as large as the attitude loop's own at r = 5 rad/s) are not
+compensated. Both make (5.3) lag the tilt reference by tens of degrees during the spin, and the
+vehicle of ``ch5_loe60_emergency`` crashed (docs/ERRATA.md).
+
+This law keeps (5.3)'s gains and closed-loop poles but writes its attitude loop on the thrust
+direction n = R e_3 in the world frame, which is blind to the spin (reduced attitude):
+
+* position loop of (5.3), in the world frame: a_d = a_ref - k_xy e_p - d_xy e_v (and z),
+  f_d = m (a_d + g e_3), n_d = f_d / |f_d| (tilt limited to ``max_tilt``);
+* u_1 = f_d . n, the wanted force along the present thrust axis;
+* tilt loop: n'' = -k_a (n - n_d) - d_a n' in the world frame, i.e. in base_link, where
+  R^T n'' = omega x (omega x e_3) + omega' x e_3 = (q' + r p, -p' + r q, .):
+  q'_d = w_1 - r p and p'_d = r q - w_2 with w = -k_a R^T (n - n_d) - d_a (q, -p);
+* torque: tau = J omega'_d + omega x J omega (Euler's equation, with its gyroscopic term),
+  and tau_z = -J_z d_psi (r - psi_dot_d): the yaw loop of (5.3) on the rate alone.
+
+Without spin and at small tilt, this is (5.3): the tests check the torques against
+:class:`qt_control.linear_feedback.LinearFeedback` near hover, and the recovery of a vehicle
+that spins at 5 rad/s, which (5.3) does not achieve.
+"""
+import math
+
+import numpy as np
+
+from qt_common.conventions import GRAVITY, quaternion_multiply, rotation_matrix
+from qt_control.law import ControlOutput
+from qt_control.linear_feedback import LinearFeedbackGains
+
+
+def tilt_limited_direction(force, max_tilt):
+    """Unit vector along ``force`` (world), tilted at most ``max_tilt`` [rad] from e_3."""
+    fx, fy, fz = force
+    horizontal = math.hypot(fx, fy)
+    tilt = math.atan2(horizontal, max(fz, 1e-9))
+    if tilt <= max_tilt or horizontal == 0.0:
+        return np.array(force) / math.sqrt(fx * fx + fy * fy + fz * fz)
+    s = math.sin(max_tilt) / horizontal
+    return np.array([fx * s, fy * s, math.cos(max_tilt)])
+
+
+def rotation_between(a, b):
+    """(w, x, y, z) quaternion of the smallest rotation that takes unit ``a`` to unit ``b``."""
+    axis = np.cross(a, b)
+    w = 1.0 + float(np.dot(a, b))
+    if w < 1e-9:                       # opposite: any perpendicular axis
+        return (0.0, 1.0, 0.0, 0.0)
+    norm = math.sqrt(w * w + float(axis @ axis))
+    return (w / norm, *(float(v) / norm for v in axis))
+
+
+class ThrustDirectionFeedback:
+    """(5.3)'s gains on the thrust direction, with Euler's gyroscopic term (module docstring)."""
+
+    name = 'thrust_direction'
+
+    def __init__(self, vehicle, gains=LinearFeedbackGains(), max_tilt=math.radians(35.0)):
+        gains.check()
+        if not (math.isfinite(max_tilt) and 0.0 < max_tilt < math.pi / 2):
+            raise ValueError(f'thrust_direction max_tilt must be in (0, pi/2) rad, '
+                             f'got {max_tilt!r}')
+        self.mass = vehicle.mass
+        self.inertia = np.array(vehicle.inertia, dtype=float)
+        self.gains = gains
+        self.max_tilt = float(max_tilt)
+        self.motor_lag = 0.5 * (vehicle.motor_time_constant_up + vehicle.motor_time_constant_down)
+
+    def wanted_force(self, state, reference):
+        """f_d = m (a_d + g e_3) [N] in map: the position loop of (5.3) in the world frame."""
+        kxy, dxy = self.gains.xy
+        kz, dz = self.gains.z
+        e = np.subtract(state.position, reference.position)
+        ev = np.subtract(state.velocity, reference.velocity)
+        k = np.array([kxy, kxy, kz])
+        d = np.array([dxy, dxy, dz])
+        acceleration = np.asarray(reference.acceleration) - k * e - d * ev
+        return self.mass * (acceleration + np.array([0.0, 0.0, GRAVITY]))
+
+    def update(self, state, reference):
+        """u_1 and tau for ``state`` (a VehicleState) and ``reference`` (a Reference)."""
+        ka, da = self.gains.roll_pitch
+        rotation = np.array(rotation_matrix(state.quaternion))
+        n = rotation[:, 2]
+        force = self.wanted_force(state, reference)
+        n_d = tilt_limited_direction(force, self.max_tilt)
+        p, q, r = omega = np.asarray(state.angular_velocity, dtype=float)
+        error = rotation.T @ (n - n_d)
+        w1 = -ka * error[0] - da * q
+        w2 = -ka * error[1] + da * p
+        omega_dot = np.array([r * q - w2, w1 - r * p, 0.0])
+        torque = self.inertia * omega_dot + np.cross(omega, self.inertia * omega)
+        torque[:2] += self.motor_lag * r * np.array([torque[1], -torque[0]])
+        torque[2] = -self.inertia[2] * self.gains.yaw[1] * (r - reference.yaw_rate)
+        thrust = max(0.0, float(force @ n))
+        desired = quaternion_multiply(rotation_between(n, n_d), state.quaternion)
+        return ControlOutput(thrust, tuple(float(v) for v in torque), desired)
