@@ -1,5 +1,18 @@
-"""The machine-speed baseline every benchmark measures in its own run."""
+"""What every benchmark shares: the machine-speed baseline it measures in its own run, the
+machine it ran on, and the source tree for a checkout run without the workspace sourced."""
+import importlib.util
+import os
+import platform
+import sys
 import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def use_source_tree(*packages):
+    """Put ``src/<package>`` on sys.path for each of ``packages`` that is not importable."""
+    missing = [p for p in packages if importlib.util.find_spec(p) is None]
+    sys.path[:0] = [os.path.join(ROOT, 'src', p) for p in missing]
 
 
 def baseline_ops_per_s(seconds):
@@ -12,3 +25,10 @@ def baseline_ops_per_s(seconds):
         elapsed = time.perf_counter() - start
         if elapsed >= seconds:
             return count / elapsed
+
+
+def machine(baseline):
+    """The JSON fields that say where a result was measured: ``baseline`` [ops/s], Python, CPU."""
+    return {'baseline_float_ops_per_s': round(baseline, 1),
+            'python': platform.python_version(),
+            'machine': platform.machine()}

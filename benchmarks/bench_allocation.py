@@ -24,28 +24,17 @@ import collections
 import json
 import math
 import os
-import platform
 import statistics
 import sys
 import time
 
-try:
-    from baseline import baseline_ops_per_s
-except ImportError:  # loaded by path (./qt bench): benchmarks/ is not on sys.path
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from baseline import baseline_ops_per_s
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # ./qt bench loads by path
+from baseline import baseline_ops_per_s, machine, use_source_tree  # noqa: E402
 
-try:
-    from qt_common.conventions import GRAVITY
-    from qt_common.vehicle import load_vehicle
-    from qt_control.allocation import MODES, MotorAllocator
-except ImportError:  # running from a source checkout without PYTHONPATH
-    _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path[:0] = [os.path.join(_ROOT, 'src', 'qt_control'),
-                    os.path.join(_ROOT, 'src', 'qt_common')]
-    from qt_common.conventions import GRAVITY
-    from qt_common.vehicle import load_vehicle
-    from qt_control.allocation import MODES, MotorAllocator
+use_source_tree('qt_control', 'qt_common')
+from qt_common.conventions import GRAVITY  # noqa: E402
+from qt_common.vehicle import load_vehicle  # noqa: E402
+from qt_control.allocation import MODES, MotorAllocator  # noqa: E402
 
 import numpy as np  # noqa: E402 - after the path set-up, like the project's imports
 
@@ -131,10 +120,8 @@ def bench_allocation(repeats=2000, vehicle='ardrone2'):
             result[name][mode] = _summary(times[mode], paths[mode], clip_median)
     baseline = baseline_ops_per_s(0.25)
     result.update({
-        'baseline_float_ops_per_s': round(baseline, 1),
+        **machine(baseline),
         'clip_median_baseline_ops': result['flight']['clip']['median_us'] * 1e-6 * baseline,
-        'python': platform.python_version(),
-        'machine': platform.machine(),
     })
     return result
 

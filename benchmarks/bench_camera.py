@@ -12,21 +12,16 @@ machines of different speed can be compared through ``baseline_ops_per_frame``.
 import json
 import math
 import os
-import platform
 import statistics
 import sys
 import time
 
-from baseline import baseline_ops_per_s
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # ./qt bench loads by path
+from baseline import baseline_ops_per_s, machine, use_source_tree  # noqa: E402
 
-try:
-    from qt_common.conventions import quaternion_from_euler
-    from qt_sim.camera import CameraModel, Renderer
-except ImportError:  # running from a source checkout without PYTHONPATH
-    _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path[:0] = [os.path.join(_ROOT, 'src', 'qt_sim'), os.path.join(_ROOT, 'src', 'qt_common')]
-    from qt_common.conventions import quaternion_from_euler
-    from qt_sim.camera import CameraModel, Renderer
+use_source_tree('qt_sim', 'qt_common')
+from qt_common.conventions import quaternion_from_euler  # noqa: E402
+from qt_sim.camera import CameraModel, Renderer  # noqa: E402
 
 TARGET_MS = {'320x240': 5.0, '640x480': 20.0}
 SEED = 1
@@ -78,9 +73,7 @@ def bench_camera_render(repeats=30):
         }
     result.update({
         'meets_target': meets,
-        'baseline_float_ops_per_s': round(baseline, 1),
-        'python': platform.python_version(),
-        'machine': platform.machine(),
+        **machine(baseline),
     })
     return result
 

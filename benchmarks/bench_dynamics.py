@@ -10,21 +10,16 @@ machines of different speed can be compared through ``steps_per_baseline_op``.
 """
 import json
 import os
-import platform
 import statistics
 import sys
 import time
 
-from baseline import baseline_ops_per_s
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # ./qt bench loads by path
+from baseline import baseline_ops_per_s, machine, use_source_tree  # noqa: E402
 
-try:
-    from qt_common.vehicle import load_vehicle
-    from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
-except ImportError:  # running from a source checkout without PYTHONPATH
-    _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path[:0] = [os.path.join(_ROOT, 'src', 'qt_sim'), os.path.join(_ROOT, 'src', 'qt_common')]
-    from qt_common.vehicle import load_vehicle
-    from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
+use_source_tree('qt_sim', 'qt_common')
+from qt_common.vehicle import load_vehicle  # noqa: E402
+from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds  # noqa: E402
 
 TARGET_STEPS_PER_S = 20_000
 DT = 1e-3  # [s] physics step
@@ -65,10 +60,8 @@ def bench_physics_steps(seconds=2.0, repeats=5, vehicle='ardrone2'):
         'target_steps_per_s': TARGET_STEPS_PER_S,
         'meets_target': median >= TARGET_STEPS_PER_S,
         'real_time_factor': round(median * DT, 2),
-        'baseline_float_ops_per_s': round(baseline, 1),
+        **machine(baseline),
         'steps_per_baseline_op': median / baseline,
-        'python': platform.python_version(),
-        'machine': platform.machine(),
     }
 
 

@@ -8,48 +8,36 @@ The controller runs at 500 Hz (2000 µs per step for the whole graph), so a law 
 small fraction of that. Every law is called on the same seeded states in turn (interleaved, so
 that load changes fall on all laws alike): states near hover with position errors up to 2 m,
 velocities up to 1 m/s, tilts up to 20 degrees and rates up to 1 rad/s, references at random
-headings. ``linear_feedback`` (5.3) is the baseline: each law's median is also given as a
+headings (``thrust_direction``, the emergency modes' law, is timed on the same states).
+``linear_feedback`` (5.3) is the baseline: each law's median is also given as a
 multiple of its median, and the JSON carries the machine-speed baseline of the other benchmarks
 (a fixed pure-Python float loop).
 """
 import json
 import math
 import os
-import platform
 import random
 import statistics
 import sys
 import time
 
-try:
-    from baseline import baseline_ops_per_s
-except ImportError:  # loaded by path (./qt bench): benchmarks/ is not on sys.path
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from baseline import baseline_ops_per_s
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # ./qt bench loads by path
+from baseline import baseline_ops_per_s, machine, use_source_tree  # noqa: E402
 
-try:
-    from qt_common.conventions import quaternion_from_euler
-    from qt_common.state import VehicleState
-    from qt_common.vehicle import load_vehicle
-    from qt_control.backstepping import LinearBackstepping, NonlinearBackstepping
-    from qt_control.law import Reference
-    from qt_control.linear_feedback import LinearFeedback
-    from qt_control.nested_saturation import NestedSaturation
-except ImportError:  # running from a source checkout without PYTHONPATH
-    _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path[:0] = [os.path.join(_ROOT, 'src', 'qt_control'),
-                    os.path.join(_ROOT, 'src', 'qt_common')]
-    from qt_common.conventions import quaternion_from_euler
-    from qt_common.state import VehicleState
-    from qt_common.vehicle import load_vehicle
-    from qt_control.backstepping import LinearBackstepping, NonlinearBackstepping
-    from qt_control.law import Reference
-    from qt_control.linear_feedback import LinearFeedback
-    from qt_control.nested_saturation import NestedSaturation
+use_source_tree('qt_control', 'qt_common')
+from qt_common.conventions import quaternion_from_euler  # noqa: E402
+from qt_common.state import VehicleState  # noqa: E402
+from qt_common.vehicle import load_vehicle  # noqa: E402
+from qt_control.backstepping import LinearBackstepping, NonlinearBackstepping  # noqa: E402
+from qt_control.law import Reference  # noqa: E402
+from qt_control.linear_feedback import LinearFeedback  # noqa: E402
+from qt_control.nested_saturation import NestedSaturation  # noqa: E402
+from qt_control.thrust_direction import ThrustDirectionFeedback  # noqa: E402
 
 SEED = 5
 WARMUP = 50
-LAW_CLASSES = (LinearFeedback, LinearBackstepping, NonlinearBackstepping, NestedSaturation)
+LAW_CLASSES = (LinearFeedback, LinearBackstepping, NonlinearBackstepping, NestedSaturation,
+               ThrustDirectionFeedback)
 BASELINE = 'linear_feedback'
 
 
@@ -108,9 +96,7 @@ def bench_laws(repeats=5000, vehicle='ardrone2'):
         'repeats': repeats,
         'laws': per_law,
         'baseline_law': BASELINE,
-        'baseline_float_ops_per_s': round(baseline, 1),
-        'python': platform.python_version(),
-        'machine': platform.machine(),
+        **machine(baseline),
     }
 
 

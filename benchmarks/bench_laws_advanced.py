@@ -17,38 +17,24 @@ through ``baseline_ops_per_update``.
 import json
 import math
 import os
-import platform
 import statistics
 import sys
 import time
 
-from baseline import baseline_ops_per_s
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # ./qt bench loads by path
+from baseline import baseline_ops_per_s, machine, use_source_tree  # noqa: E402
 
-try:
-    from qt_common.conventions import quaternion_from_euler
-    from qt_common.state import VehicleState
-    from qt_common.vehicle import load_vehicle
-    from qt_control.finite_time import FiniteTimeSlidingMode
-    from qt_control.hyperbolic import HyperbolicSaturation
-    from qt_control.ibvs import ImageBasedVisualServoing, ImageTrack
-    from qt_control.law import Reference
-    from qt_control.linear_feedback import LinearFeedback
-    from qt_control.quaternion_backstepping import QuaternionBackstepping
-    from qt_sim.camera import CameraModel, R_BODY_OPTICAL
-except ImportError:  # running from a source checkout without PYTHONPATH
-    _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path[:0] = [os.path.join(_ROOT, 'src', package)
-                    for package in ('qt_control', 'qt_common', 'qt_sim')]
-    from qt_common.conventions import quaternion_from_euler
-    from qt_common.state import VehicleState
-    from qt_common.vehicle import load_vehicle
-    from qt_control.finite_time import FiniteTimeSlidingMode
-    from qt_control.hyperbolic import HyperbolicSaturation
-    from qt_control.ibvs import ImageBasedVisualServoing, ImageTrack
-    from qt_control.law import Reference
-    from qt_control.linear_feedback import LinearFeedback
-    from qt_control.quaternion_backstepping import QuaternionBackstepping
-    from qt_sim.camera import CameraModel, R_BODY_OPTICAL
+use_source_tree('qt_sim', 'qt_control', 'qt_common')
+from qt_common.conventions import quaternion_from_euler  # noqa: E402
+from qt_common.state import VehicleState  # noqa: E402
+from qt_common.vehicle import load_vehicle  # noqa: E402
+from qt_control.finite_time import FiniteTimeSlidingMode  # noqa: E402
+from qt_control.hyperbolic import HyperbolicSaturation  # noqa: E402
+from qt_control.ibvs import ImageBasedVisualServoing, ImageTrack  # noqa: E402
+from qt_control.law import Reference  # noqa: E402
+from qt_control.linear_feedback import LinearFeedback  # noqa: E402
+from qt_control.quaternion_backstepping import QuaternionBackstepping  # noqa: E402
+from qt_sim.camera import CameraModel, R_BODY_OPTICAL  # noqa: E402
 
 CONTROL_PERIOD_NS = 2_000_000  # [ns] 500 Hz
 BUDGET_US = 2000.0             # [µs] one control period
@@ -128,11 +114,9 @@ def bench_laws_advanced(repeats=5000, vehicle='ardrone2'):
         'laws': laws,
         'median_us': {name: result['median_us'] for name, result in laws.items()},
         'budget_us_at_500hz': BUDGET_US,
-        'baseline_float_ops_per_s': round(baseline, 1),
+        **machine(baseline),
         'baseline_ops_per_update': {name: round(result['median_us'] * baseline / 1e6, 1)
                                     for name, result in laws.items()},
-        'python': platform.python_version(),
-        'machine': platform.machine(),
     }
 
 

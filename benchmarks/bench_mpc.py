@@ -17,20 +17,15 @@ different speed can be compared through ``step_baseline_ops``.
 """
 import json
 import os
-import platform
 import statistics
 import sys
 import time
 
-_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from baseline import baseline_ops_per_s  # noqa: E402
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # ./qt bench loads by path
+from baseline import baseline_ops_per_s, machine, use_source_tree  # noqa: E402
 
-try:
-    from qt_planner.mpc import MpcParams, MpcPlanner, closed_loop_model
-except ImportError:  # running from a source checkout without PYTHONPATH
-    sys.path[:0] = [os.path.join(_ROOT, 'src', package) for package in ('qt_planner', 'qt_common')]
-    from qt_planner.mpc import MpcParams, MpcPlanner, closed_loop_model
+use_source_tree('qt_planner', 'qt_common')
+from qt_planner.mpc import MpcParams, MpcPlanner, closed_loop_model  # noqa: E402
 
 import numpy as np  # noqa: E402 - after the path set-up, like the planner
 
@@ -108,9 +103,7 @@ def bench_mpc(steps_per_goal=60, repeats=3):
     result.update({
         'target_step_us': PERIOD_US,
         'meets_target': meets,
-        'baseline_float_ops_per_s': round(baseline, 1),
-        'python': platform.python_version(),
-        'machine': platform.machine(),
+        **machine(baseline),
     })
     return result
 

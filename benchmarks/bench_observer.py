@@ -15,28 +15,19 @@ of different speed can be compared through ``baseline_ops_per_step``.
 import json
 import math
 import os
-import platform
 import statistics
 import sys
 import time
 from collections import namedtuple
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from baseline import baseline_ops_per_s  # noqa: E402
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # ./qt bench loads by path
+from baseline import baseline_ops_per_s, machine, use_source_tree  # noqa: E402
 
-try:
-    from qt_common.vehicle import effectiveness_matrix, load_vehicle
-    from qt_observer.rotor_faults import RotorFaultObserver
-    from qt_observer.supervisor import Supervisor
-    from qt_observer.ude import UdeObserver, table_5_1, wrench_part
-except ImportError:  # running from a source checkout without PYTHONPATH
-    _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path[:0] = [os.path.join(_ROOT, 'src', 'qt_observer'),
-                    os.path.join(_ROOT, 'src', 'qt_common')]
-    from qt_common.vehicle import effectiveness_matrix, load_vehicle
-    from qt_observer.rotor_faults import RotorFaultObserver
-    from qt_observer.supervisor import Supervisor
-    from qt_observer.ude import UdeObserver, table_5_1, wrench_part
+use_source_tree('qt_observer', 'qt_common')
+from qt_common.vehicle import effectiveness_matrix, load_vehicle  # noqa: E402
+from qt_observer.rotor_faults import RotorFaultObserver  # noqa: E402
+from qt_observer.supervisor import Supervisor  # noqa: E402
+from qt_observer.ude import UdeObserver, table_5_1, wrench_part  # noqa: E402
 
 TARGET_US_PER_STEP = 100.0
 DT = 0.002  # [s] observer step (500 Hz)
@@ -105,10 +96,8 @@ def bench_observer(repeats=5000, vehicle='ardrone2'):
                                for name, v in parts.items() if name != 'total'},
         'target_us_per_step': TARGET_US_PER_STEP,
         'meets_target': median < TARGET_US_PER_STEP,
-        'baseline_float_ops_per_s': round(baseline, 1),
+        **machine(baseline),
         'baseline_ops_per_step': median * 1e-6 * baseline,
-        'python': platform.python_version(),
-        'machine': platform.machine(),
     }
 
 

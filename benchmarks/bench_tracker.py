@@ -24,22 +24,16 @@ of different speed can be compared through ``baseline_ops_per_frame``.
 """
 import json
 import os
-import platform
 import statistics
 import sys
 import time
 
-from baseline import baseline_ops_per_s
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # ./qt bench loads by path
+from baseline import baseline_ops_per_s, machine, use_source_tree  # noqa: E402
 
-try:
-    from qt_sim.camera import CameraModel, Renderer
-    from qt_vision.tracker import TargetTracker, TrackerParams
-except ImportError:  # running from a source checkout without PYTHONPATH
-    _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path[:0] = [os.path.join(_ROOT, 'src', name)
-                    for name in ('qt_vision', 'qt_sim', 'qt_common')]
-    from qt_sim.camera import CameraModel, Renderer
-    from qt_vision.tracker import TargetTracker, TrackerParams
+use_source_tree('qt_vision', 'qt_sim', 'qt_common')
+from qt_sim.camera import CameraModel, Renderer  # noqa: E402
+from qt_vision.tracker import TargetTracker, TrackerParams  # noqa: E402
 
 SEED = 1
 ALTITUDE = 1.5        # [m] the vehicle above the floor (ch4_vision_detect)
@@ -121,11 +115,9 @@ def bench_tracker(repeats=30):
             },
         }
     result.update({
-        'baseline_float_ops_per_s': round(baseline, 1),
+        **machine(baseline),
         'opencv': __import__('cv2').__version__,
         'opencv_threads': __import__('cv2').getNumThreads(),
-        'python': platform.python_version(),
-        'machine': platform.machine(),
         'load_average_1min': round(os.getloadavg()[0], 2),
     })
     return result

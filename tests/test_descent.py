@@ -13,10 +13,9 @@ from qt_common.state import VehicleState
 from qt_common.vehicle import load_vehicle
 from qt_control.allocation import MotorAllocator
 from qt_control.descent import DescentGains, descent_wrench, sink_rate
-from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
+from plant_loop import RATE, airborne, hold, state_of
 
 VEHICLE = load_vehicle('ardrone2')
-RATE = 500.0
 
 
 def state_at(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0), angles=(0.0, 0.0, 0.0),
@@ -32,25 +31,20 @@ def descend(mode='clip', position=(0.0, 0.0, 2.0), angles=(0.0, 0.0, 0.0),
 
     log columns: t [s], z [m], vz [m/s], tilt [rad], landed (0/1), min and max command.
     """
-    sim = Quadrotor(VEHICLE, position=position)
-    sim.set_state(quaternion=quaternion_from_euler(*angles), velocity=velocity,
-                  angular_velocity=rates,
-                  rotor_speeds=commanded_rotor_speeds(VEHICLE, (VEHICLE.hover_command,) * 4))
+    sim = airborne(VEHICLE, position, quaternion=quaternion_from_euler(*angles),
+                   velocity=velocity, angular_velocity=rates)
     allocator = MotorAllocator(VEHICLE)
     dt = 1.0 / RATE
     log, landed = [], False
     for k in range(int(round(duration * RATE))):
-        state = VehicleState(round(k * dt * 1e9), sim.position, sim.velocity, sim.quaternion,
-                             sim.angular_velocity)
-        result = descent_wrench(state, VEHICLE)
+        result = descent_wrench(state_of(sim, k * dt), VEHICLE)
         landed = landed or result.landed
         if landed:
             command = (0.0,) * 4
         else:
             command = allocator.allocate(result.wrench, mode).command
         assert all(math.isfinite(c) and 0.0 <= c <= 1.0 for c in command), command
-        sim.step(dt / 2, command)
-        sim.step(dt / 2, command)
+        hold(sim, command)
         log.append((k * dt, sim.position[2], sim.velocity[2], result.tilt, float(landed),
                     min(command), max(command)))
         if sim.crashed:
@@ -148,18 +142,14 @@ def test_tilted_tumbling_vehicle_levels_then_sinks_at_the_rate_and_lands_softly(
 def test_descends_with_a_rotor_loss_the_allocator_knows():
     """Given 40 % LoE on M1 and an allocator built for it (what the supervisor passes on), the
     descent still lands level and softly."""
-    sim = Quadrotor(VEHICLE, position=(0.0, 0.0, 1.5))
+    sim = airborne(VEHICLE, (0.0, 0.0, 1.5))
     effectiveness = (0.6, 1.0, 1.0, 1.0)
-    sim.set_state(rotor_speeds=commanded_rotor_speeds(VEHICLE, (VEHICLE.hover_command,) * 4))
     sim.rotor_loss_of_effectiveness[0] = 0.4
     allocator = MotorAllocator(VEHICLE).degraded(effectiveness, give_up_yaw=True)
     dt = 1.0 / RATE
     landed = False
     for k in range(int(8 * RATE)):
-        state = VehicleState(k, sim.position, sim.velocity, sim.quaternion, sim.angular_velocity)
-        result = descent_wrench(state, VEHICLE)
+        result = descent_wrench(state_of(sim, k * dt), VEHICLE)
         landed = landed or result.landed
-        command = (0.0,) * 4 if landed else allocator.allocate(result.wrench, 'wrench_qp').command
-        sim.step(dt / 2, command)
-        sim.step(dt / 2, command)
+        hold(sim, (0.0,) * 4 if landed else allocator.allocate(result.wrench, 'wrench_qp').command)
     assert landed and not sim.crashed and sim.impact_speed < 0.3

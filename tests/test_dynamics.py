@@ -296,6 +296,28 @@ def test_impulse_wind_and_external_force(params):
     assert sim.position == pytest.approx((0.0, 0.0, 3.0), abs=1e-12)
 
 
+def test_quadratic_airframe_drag_grows_with_the_square_of_the_airspeed(params):
+    """Given only the airframe's quadratic drag k (no linear drag), a hovering vehicle in a
+    wind U along y is pushed at k U^2 / m at first (4x more at 2U), and drifts towards the
+    wind speed as the closed form U k t U / (m + k t U) of dv/dt = k (U - v)^2 / m."""
+    k = 0.006
+    vehicle = dataclasses.replace(params, linear_drag=(0.0, 0.0, 0.0), quadratic_drag=k)
+    dt = 1e-6
+    pushes = []
+    for wind in (5.0, 10.0):
+        sim = airborne_hover(vehicle)
+        sim.wind = (0.0, wind, 0.0)
+        sim.step(dt, (params.hover_command,) * 4)
+        pushes.append(sim.velocity[1] / dt)
+    assert pushes[0] == pytest.approx(k * 25.0 / params.mass, rel=1e-5)
+    assert pushes[1] == pytest.approx(4.0 * pushes[0], rel=1e-5)
+    sim = airborne_hover(vehicle)
+    sim.wind = (0.0, 5.0, 0.0)
+    run(sim, 2.0, (params.hover_command,) * 4)
+    a = k * 5.0 * sim.time
+    assert sim.velocity[1] == pytest.approx(5.0 * a / (params.mass + a), rel=1e-6)
+
+
 # ---------------------------------------------------------------- ground and crashes
 def test_resting_on_ground_with_low_thrust_stays_put(params):
     """Given the vehicle resting on the ground, wind 3 m/s and an offset payload,

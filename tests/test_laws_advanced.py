@@ -32,12 +32,12 @@ from qt_control.quaternion_backstepping import printed_torque_3_99, tilt_quatern
 from qt_control.quaternion_backstepping import torque_3_97
 from qt_sim.camera import CameraModel, R_BODY_OPTICAL
 from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
+from plant_loop import RATE, hold, state_of
 from test_law_presets import preset_gains
 
 VEHICLE = load_vehicle('ardrone2')
 CAMERA = CameraModel()
 AGV_TOP = 0.10      # [m] height of the tracked chessboard (qt_sim.camera top_height)
-RATE = 500.0        # [Hz] control
 LAWS = ('hyperbolic', 'quaternion_backstepping', 'finite_time', 'ibvs')
 
 
@@ -90,8 +90,7 @@ def fly(law, reference_at, duration, position=(0.0, 0.0, 0.0), yaw=0.0, airborne
     dt = 1.0 / RATE
     positions, track = [], None
     for k in range(int(round(duration * RATE))):
-        state = VehicleState(round(k * dt * 1e9), sim.position, sim.velocity, sim.quaternion,
-                             sim.angular_velocity)
+        state = state_of(sim, k * dt)
         reference = reference_at(k * dt)
         if target is not None:
             track = track_of(state, target, track)
@@ -99,9 +98,7 @@ def fly(law, reference_at, duration, position=(0.0, 0.0, 0.0), yaw=0.0, airborne
         output = law.update(state, reference)
         if record is not None:
             record(law, state, reference, output)
-        command = allocator.allocate((output.thrust, *output.torque), 'clip').command
-        sim.step(dt / 2, command)
-        sim.step(dt / 2, command)
+        hold(sim, allocator.allocate((output.thrust, *output.torque), 'clip').command)
         positions.append(state.position)
         if sim.crashed:
             break

@@ -1,7 +1,8 @@
 """Chapter 5.4 scenarios: the bounded allocation against plain clipping (issue #6).
 
 ``ch5_gust_qp`` (section 5.4.1): hover in an intermittent 60 km/h leaf-blower gust, UDE
-observer on, allocated with thesis_qp, wrench_qp and clip. ``ch5_two_rotor_helix`` (5.4.2):
+observer on, allocated with thesis_qp and with clip (wrench_qp's bounds are covered by
+test_allocation.py and the node tests; in this gust it flew as the other two). ``ch5_two_rotor_helix`` (5.4.2):
 the helix with 40 % LoE on M1 at 28 s and 20 % on M2 at 44 s, observer and supervisor on,
 with thesis_qp (the thesis's architecture, (5.16)-(5.22)) and with clip.
 """
@@ -18,7 +19,7 @@ from qt_control.allocation import MotorAllocator
 from qt_msgs.msg import SupervisorState
 
 GUST_START = 6.0        # [s] the blower's first burst (ch5_gust_qp.yaml)
-GUST_MODES = ('thesis_qp', 'wrench_qp', 'clip')
+GUST_MODES = ('thesis_qp', 'clip')
 HELIX_MODES = ('thesis_qp', 'clip')
 HELIX_START, FAULT_1, FAULT_2 = 8.0, 28.0, 44.0   # [s] ch5_two_rotor_helix.yaml
 # Helix bound. Even fault-free the linear state feedback (5.3) lags the 0.5 m/s, 1 rad/s
@@ -37,7 +38,7 @@ NO_HELIX_SATURATION = ('measured: no motor saturates in ch5_two_rotor_helix (lar
 # modes take the exact-inverse shortcut every step, and the three runs are identical
 # (z IAE 0.3643 m s, RMSE 0.0397 m from 6 s in each). The thesis's finding does not show here.
 NO_GUST_SATURATION = ('measured: no motor saturates in ch5_gust_qp (commands 0.469-0.706), '
-                      'so thesis_qp, wrench_qp and clip fly identically (z IAE 0.3643, '
+                      'so thesis_qp and clip fly identically (z IAE 0.3643, '
                       'RMSE 0.0397 each)')
 TOPICS = ['/sim/ground_truth', '/reference', '/control/nominal',
           '/control/compensation', '/motors/command', '/supervisor/state']
@@ -107,9 +108,8 @@ def commands_of(messages):
 
 
 # ----------------------------------------------------------------------------- ch5_gust_qp
-@pytest.mark.parametrize('mode', ['thesis_qp', 'wrench_qp'])
-def test_gust_qp_commands_never_leave_the_motor_bounds(gust_runs, mode):
-    """Given the gust run allocated with a QP mode, every motor command is finite and in
+def test_gust_qp_commands_never_leave_the_motor_bounds(gust_runs, mode='thesis_qp'):
+    """Given the gust run allocated with thesis_qp, every motor command is finite and in
     [0, 1], none is a safe fallback (a QP solution more than 1e-6 outside the bounds would be
     one), and the allocation replayed offline from the recorded u_n, u_zeta and supervisor
     state gives the recorded command *before* the node's final clamp: the QP itself stayed in
@@ -141,15 +141,14 @@ def test_gust_drives_the_exact_inverse_out_of_the_motor_bounds(gust_runs, mode):
 @pytest.mark.xfail(strict=True, reason=NO_GUST_SATURATION)
 def test_gust_z_indices_are_smaller_with_a_qp_than_with_clip(gust_runs):
     """Given the same gust (same seed), the z-axis IAE and RMSE from the first burst on are
-    smaller with thesis_qp and with wrench_qp than with clip (the thesis's Fig. 5.43-5.44: the
+    smaller with thesis_qp than with clip (the thesis's Fig. 5.43-5.44: the
     degradation "especially in z" is smoother with u_R*)."""
     z = {mode: metrics_from_messages(messages, after=GUST_START)['axes']['z']
          for mode, (_, messages) in gust_runs.items()}
     print({mode: {'iae': round(v['iae'], 5), 'rmse': round(v['rmse'], 5)}
            for mode, v in z.items()})
-    for mode in ('thesis_qp', 'wrench_qp'):
-        assert z[mode]['iae'] < z['clip']['iae'], z
-        assert z[mode]['rmse'] < z['clip']['rmse'], z
+    assert z['thesis_qp']['iae'] < z['clip']['iae'], z
+    assert z['thesis_qp']['rmse'] < z['clip']['rmse'], z
 
 
 # --------------------------------------------------------------------- ch5_two_rotor_helix

@@ -16,10 +16,9 @@ from qt_control.allocation import MotorAllocator
 from qt_control.law import Reference, hover_reference
 from qt_control.linear_feedback import LinearFeedback
 from qt_control.thrust_direction import ThrustDirectionFeedback, tilt_limited_direction
-from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
+from plant_loop import RATE, airborne, hold, state_of
 
 VEHICLE = load_vehicle('ardrone2')
-RATE = 500.0  # [Hz] control
 
 
 def state(position=(0.0, 0.0, 2.0), velocity=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0),
@@ -86,19 +85,14 @@ def spin_with_fault(law, duration=6.0, loe=0.6):
     """Hover at (0, 0, 2) with ``loe`` on M1 from t = 0, the allocator degraded as the
     supervisor sets it (wrench_qp, yaw given up), psi_dot_d = 10 rad/s. Returns (sim, the
     largest tilt [deg] after 1 s, the horizontal drift [m] at the end, final yaw rate)."""
-    sim = Quadrotor(VEHICLE, position=(0.0, 0.0, 2.0))
-    sim.set_state(rotor_speeds=commanded_rotor_speeds(VEHICLE, (VEHICLE.hover_command,) * 4))
+    sim = airborne(VEHICLE, (0.0, 0.0, 2.0))
     sim.rotor_loss_of_effectiveness = [loe, 0.0, 0.0, 0.0]
     allocator = MotorAllocator(VEHICLE).degraded((1.0 - loe, 1.0, 1.0, 1.0), give_up_yaw=True)
     reference = Reference((0.0, 0.0, 2.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 10.0)
     dt, tilt = 1.0 / RATE, 0.0
     for k in range(int(duration * RATE)):
-        s = VehicleState(round(k * dt * 1e9), sim.position, sim.velocity, sim.quaternion,
-                         sim.angular_velocity)
-        output = law.update(s, reference)
-        command = allocator.allocate((output.thrust, *output.torque), 'wrench_qp').command
-        sim.step(dt / 2, command)
-        sim.step(dt / 2, command)
+        output = law.update(state_of(sim, k * dt), reference)
+        hold(sim, allocator.allocate((output.thrust, *output.torque), 'wrench_qp').command)
         if k * dt > 1.0:
             tilt = max(tilt, math.degrees(sim.tilt))
         if sim.crashed:

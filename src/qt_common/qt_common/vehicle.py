@@ -30,6 +30,7 @@ class VehicleParams:
     motor_time_constant_up: float    # [s]
     motor_time_constant_down: float  # [s]
     linear_drag: tuple               # [N/(m/s)] body x, y, z
+    quadratic_drag: float            # [N/(m/s)^2] airframe drag 1/2 rho C_D A, isotropic
     rotational_drag: tuple           # [N m s/rad] damping of the body rates p, q, r
 
     @property
@@ -90,6 +91,10 @@ def load_vehicle(name_or_path):
     for key in ('linear_drag', 'rotational_drag'):
         if not all(math.isfinite(v) and v >= 0 for v in values[key]):
             raise ValueError(f'{path}: {key} needs three finite values >= 0')
+    drag = values['quadratic_drag']
+    if not (isinstance(drag, (int, float)) and math.isfinite(drag) and drag >= 0):
+        raise ValueError(f'{path}: quadratic_drag must be a finite number >= 0, got {drag!r}')
+    values['quadratic_drag'] = float(drag)
     if not 0 <= values['min_rotor_speed'] < values['max_rotor_speed']:
         raise ValueError(f'{path}: need 0 <= min_rotor_speed < max_rotor_speed')
     return VehicleParams(**values)

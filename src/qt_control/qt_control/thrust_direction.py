@@ -27,32 +27,31 @@ that spins at 5 rad/s, which (5.3) does not achieve.
 """
 import math
 
-import numpy as np
-
 from qt_common.conventions import GRAVITY, quaternion_multiply, rotation_matrix
 from qt_control.law import ControlOutput
 from qt_control.linear_feedback import LinearFeedbackGains
 
 
 def tilt_limited_direction(force, max_tilt):
-    """Unit vector along ``force`` (world), tilted at most ``max_tilt`` [rad] from e_3."""
+    """Unit vector (tuple) along ``force`` (world), tilted at most ``max_tilt`` [rad] from e_3."""
     fx, fy, fz = force
     horizontal = math.hypot(fx, fy)
-    tilt = math.atan2(horizontal, max(fz, 1e-9))
-    if tilt <= max_tilt or horizontal == 0.0:
-        return np.array(force) / math.sqrt(fx * fx + fy * fy + fz * fz)
+    if horizontal == 0.0 or math.atan2(horizontal, max(fz, 1e-9)) <= max_tilt:
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        return (fx / norm, fy / norm, fz / norm)
     s = math.sin(max_tilt) / horizontal
-    return np.array([fx * s, fy * s, math.cos(max_tilt)])
+    return (fx * s, fy * s, math.cos(max_tilt))
 
 
 def rotation_between(a, b):
     """(w, x, y, z) quaternion of the smallest rotation that takes unit ``a`` to unit ``b``."""
-    axis = np.cross(a, b)
-    w = 1.0 + float(np.dot(a, b))
+    (ax, ay, az), (bx, by, bz) = a, b
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    w = 1.0 + ax * bx + ay * by + az * bz
     if w < 1e-9:                       # opposite: any perpendicular axis
         return (0.0, 1.0, 0.0, 0.0)
-    norm = math.sqrt(w * w + float(axis @ axis))
-    return (w / norm, *(float(v) / norm for v in axis))
+    norm = math.sqrt(w * w + cx * cx + cy * cy + cz * cz)
+    return (w / norm, cx / norm, cy / norm, cz / norm)
 
 
 class ThrustDirectionFeedback:
@@ -66,7 +65,7 @@ class ThrustDirectionFeedback:
             raise ValueError(f'thrust_direction max_tilt must be in (0, pi/2) rad, '
                              f'got {max_tilt!r}')
         self.mass = vehicle.mass
-        self.inertia = np.array(vehicle.inertia, dtype=float)
+        self.inertia = tuple(float(j) for j in vehicle.inertia)
         self.gains = gains
         self.max_tilt = float(max_tilt)
         self.motor_lag = 0.5 * (vehicle.motor_time_constant_up + vehicle.motor_time_constant_down)
@@ -75,28 +74,36 @@ class ThrustDirectionFeedback:
         """f_d = m (a_d + g e_3) [N] in map: the position loop of (5.3) in the world frame."""
         kxy, dxy = self.gains.xy
         kz, dz = self.gains.z
-        e = np.subtract(state.position, reference.position)
-        ev = np.subtract(state.velocity, reference.velocity)
-        k = np.array([kxy, kxy, kz])
-        d = np.array([dxy, dxy, dz])
-        acceleration = np.asarray(reference.acceleration) - k * e - d * ev
-        return self.mass * (acceleration + np.array([0.0, 0.0, GRAVITY]))
+        (x, y, z), (vx, vy, vz) = state.position, state.velocity
+        (rx, ry, rz), (rvx, rvy, rvz) = reference.position, reference.velocity
+        ax, ay, az = reference.acceleration
+        m = self.mass
+        return (m * (ax - kxy * (x - rx) - dxy * (vx - rvx)),
+                m * (ay - kxy * (y - ry) - dxy * (vy - rvy)),
+                m * (az - kz * (z - rz) - dz * (vz - rvz) + GRAVITY))
 
     def update(self, state, reference):
         """u_1 and tau for ``state`` (a VehicleState) and ``reference`` (a Reference)."""
         ka, da = self.gains.roll_pitch
-        rotation = np.array(rotation_matrix(state.quaternion))
-        n = rotation[:, 2]
+        jx, jy, jz = self.inertia
+        r_ = rotation_matrix(state.quaternion)
+        n = (r_[0][2], r_[1][2], r_[2][2])
         force = self.wanted_force(state, reference)
         n_d = tilt_limited_direction(force, self.max_tilt)
-        p, q, r = omega = np.asarray(state.angular_velocity, dtype=float)
-        error = rotation.T @ (n - n_d)
-        w1 = -ka * error[0] - da * q
-        w2 = -ka * error[1] + da * p
-        omega_dot = np.array([r * q - w2, w1 - r * p, 0.0])
-        torque = self.inertia * omega_dot + np.cross(omega, self.inertia * omega)
-        torque[:2] += self.motor_lag * r * np.array([torque[1], -torque[0]])
-        torque[2] = -self.inertia[2] * self.gains.yaw[1] * (r - reference.yaw_rate)
-        thrust = max(0.0, float(force @ n))
+        d = (n[0] - n_d[0], n[1] - n_d[1], n[2] - n_d[2])
+        # R^T (n - n_d): its first two components, the tilt error in base_link.
+        e1 = r_[0][0] * d[0] + r_[1][0] * d[1] + r_[2][0] * d[2]
+        e2 = r_[0][1] * d[0] + r_[1][1] * d[1] + r_[2][1] * d[2]
+        p, q, r = state.angular_velocity
+        w1 = -ka * e1 - da * q
+        w2 = -ka * e2 + da * p
+        p_dot, q_dot = r * q - w2, w1 - r * p
+        # Euler's equation tau = J omega' + omega x J omega, roll and pitch.
+        tx = jx * p_dot + (jz - jy) * q * r
+        ty = jy * q_dot + (jx - jz) * r * p
+        lead = self.motor_lag * r
+        torque = (tx + lead * ty, ty - lead * tx,
+                  -jz * self.gains.yaw[1] * (r - reference.yaw_rate))
+        thrust = max(0.0, force[0] * n[0] + force[1] * n[1] + force[2] * n[2])
         desired = quaternion_multiply(rotation_between(n, n_d), state.quaternion)
-        return ControlOutput(thrust, tuple(float(v) for v in torque), desired)
+        return ControlOutput(thrust, torque, desired)

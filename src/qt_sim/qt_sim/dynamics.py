@@ -14,7 +14,8 @@ FLU, R body to world, Hamilton quaternions (w, x, y, z), v_world = q (x) v_body 
   ``motor_time_constant_down``; speeds stay within [min_rotor_speed, max_rotor_speed];
 * translation, (2.16) with the gravity sign of ERRATA (2.9)/(2.16)/(5.1), plus drag and
   disturbances: m dv/dt = R [0, 0, sum f_i] - m g e3 + F_drag + F_ext,
-  F_drag = -R diag(linear_drag) R^T (v - v_wind);
+  F_drag = -R diag(linear_drag) R^T (v - v_wind) - quadratic_drag |v - v_wind| (v - v_wind)
+  (a drag linear in the airspeed, and the airframe's quadratic drag);
 * rotation, (2.16)/(2.51): J dOmega/dt = tau - Omega x J Omega - diag(rotational_drag) Omega
   (+ payload gravity torque), the drag term being the airframe's and rotors' aerodynamic
   damping of the body rates (what bounds the spin of a vehicle that has given up yaw), with
@@ -63,8 +64,8 @@ def _derivative(s, c):
     (_, _, _, vx, vy, vz, qw, qx, qy, qz, p, q, r, w1, w2, w3, w4) = s
     (inv_m, g,
      t1, t2, t3, t4, x1, x2, x3, x4, y1, y2, y3, y4, z1, z2, z3, z4,
-     inv_jx, inv_jy, inv_jz, jyz, jzx, jxy, dx, dy, dz, gx, gy, gz, pg, prx, pry, prz, inv_up,
-     inv_down,
+     inv_jx, inv_jy, inv_jz, jyz, jzx, jxy, dx, dy, dz, kd, gx, gy, gz, pg, prx, pry, prz,
+     inv_up, inv_down,
      wind_x, wind_y, wind_z, fex, fey, fez, c1, c2, c3, c4) = c
     # Rotor thrust and torques, (2.1) and (5.1)/(5.2): coefficients already carry 1 - LoE.
     o1, o2, o3, o4 = w1 * w1, w2 * w2, w3 * w3, w4 * w4
@@ -84,7 +85,11 @@ def _derivative(s, c):
     bx = -dx * (r00 * ux + r10 * uy + r20 * uz)
     by = -dy * (r01 * ux + r11 * uy + r21 * uz)
     bz = -dz * (r02 * ux + r12 * uy + r22 * uz) + thrust
-    # Translation (2.16): m dv/dt = R ([0, 0, T] + body drag) - m g e3 + F_ext.
+    # Translation (2.16): m dv/dt = R ([0, 0, T] + body drag) - m g e3 + F_ext + F_quad,
+    # with the airframe's quadratic drag F_quad = -k |v - v_wind| (v - v_wind).
+    if kd:
+        k = kd * math.sqrt(ux * ux + uy * uy + uz * uz)
+        fex, fey, fez = fex - k * ux, fey - k * uy, fez - k * uz
     ax = (r00 * bx + r01 * by + r02 * bz + fex) * inv_m
     ay = (r10 * bx + r11 * by + r12 * bz + fey) * inv_m
     az = (r20 * bx + r21 * by + r22 * bz + fez) * inv_m - g
@@ -467,7 +472,7 @@ class Quadrotor:
                 ga * ca[2], gb * cb[2], gc * cc[2], gd * cd[2],
                 ga * ca[3], gb * cb[3], gc * cc[3], gd * cd[3],
                 1.0 / jx, 1.0 / jy, 1.0 / jz, jy - jz, jz - jx, jx - jy, dx, dy, dz,
-                gx, gy, gz, -self._payload_mass * GRAVITY, offset[0], offset[1], offset[2],
+                self.params.quadratic_drag, gx, gy, gz, -self._payload_mass * GRAVITY, offset[0], offset[1], offset[2],
                 self._inv_tau_up, self._inv_tau_down)
 
     @staticmethod

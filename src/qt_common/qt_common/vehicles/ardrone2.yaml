@@ -15,6 +15,10 @@ min_rotor_speed: 0.0        # [rad/s]
 motor_time_constant_up: 0.03    # [s] first-order lag of rotor speed, spinning up (assumed)
 motor_time_constant_down: 0.04  # [s] spinning down (assumed; drag-braked, so slower)
 linear_drag: [0.10, 0.10, 0.15] # [N/(m/s)] body-frame linear aerodynamic drag (assumed)
+quadratic_drag: 0.0         # [N/(m/s)^2] airframe drag 1/2 rho C_D A, isotropic;
+                            # 0.0: not identified for this vehicle. A bluff-body estimate
+                            # (C_D A = 0.01-0.02 m^2 for the hull, k = 0.006-0.012) makes the 60 km/h jet of
+                            # ch5_gust_qp stronger than the vehicle (docs/SCENARIOS.md)
 rotational_drag: [0.0, 0.0, 2.75e-3]  # [N m s/rad] yaw-rate damping: the value M. W. Mueller and
                             # R. D'Andrea identified for their 0.5 kg quadrocopter ("Stability and
                             # control of a quadrocopter despite the complete loss of one, two, or

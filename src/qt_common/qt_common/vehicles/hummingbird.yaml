@@ -11,6 +11,8 @@ min_rotor_speed: 0.0        # [rad/s]
 motor_time_constant_up: 0.0125  # [s] RotorS time_constant_up
 motor_time_constant_down: 0.025 # [s] RotorS time_constant_down
 linear_drag: [0.05, 0.05, 0.08] # [N/(m/s)] not in RotorS (it models rotor drag instead); assumed
+quadratic_drag: 0.0         # [N/(m/s)^2] airframe drag 1/2 rho C_D A, isotropic;
+                            # 0.0: not in RotorS
 rotational_drag: [0.0, 0.0, 2.75e-3]  # [N m s/rad] yaw-rate damping: the value M. W. Mueller and
                             # R. D'Andrea identified for their 0.5 kg quadrocopter ("Stability and
                             # control of a quadrocopter despite the complete loss of one, two, or
