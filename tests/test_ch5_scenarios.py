@@ -148,10 +148,11 @@ def modes(out):
 
 @pytest.fixture(scope='module')
 def emergency_runs(tmp_path_factory):
-    """{name: (run dir, summary)}: the 60 % fault with the architecture and with the plain
-    linear feedback, and the 50 % fault with its safe zone."""
+    """{name: (run dir, summary)}: the 60 % fault with the architecture, with clip instead of
+    its QP and with the plain linear feedback, and the 50 % fault with its safe zone."""
     return {
         'loe60': run(tmp_path_factory, 'ch5_loe60_emergency'),
+        'loe60_clip': run(tmp_path_factory, 'ch5_loe60_emergency', 'allocator.mode=clip'),
         'loe60_plain': run(tmp_path_factory, 'ch5_loe60_emergency', 'observer.enabled=false',
                            'observer.supervise=false', passes=False),
         'loe50': run(tmp_path_factory, 'ch5_loe50_safe_zone'),
@@ -209,3 +210,15 @@ def test_plain_linear_feedback_crashes_on_the_critical_fault(emergency_runs):
     assert summary['modes_entered'] == ['SAFE']
     statuses = read_messages(out / 'bag', ['/sim/status'])['/sim/status']
     assert statuses[-1].crashed and statuses[-1].crash_reason
+
+
+def test_clip_allocation_loses_the_emergency_landing(emergency_runs):
+    """Section 5.4's point, on section 5.3's emergency: the same 60 % fault allocated with clip
+    (no QP under the motor bounds, yaw not given up: the yaw request saturates the motors and
+    takes roll and pitch with it) falls within 2.5 s of the fault, 45 deg tilted and 4.6 m
+    away (measured); wrench_qp lands level, within 0.6 m, 4.7 s after the fault."""
+    t_clip, tilt_clip, at_clip = touchdown(emergency_runs['loe60_clip'][0])
+    t_qp, tilt_qp, at_qp = touchdown(emergency_runs['loe60'][0])
+    assert t_clip - EVENT < 2.5 < 4.0 < t_qp - EVENT
+    assert tilt_clip > 30.0 > 10.0 > tilt_qp
+    assert np.hypot(*at_clip[:2]) > 2.0 > 0.6 > np.hypot(*at_qp[:2])
