@@ -172,6 +172,7 @@ def test_critical_fault_enters_the_emergency_mode_within_half_a_second(emergency
     bag = emergency_runs['loe60'][0] / 'bag'
     messages = read_messages(bag, ['/control/compensation', '/control/nominal'])
     spinning = (t >= entry + 0.01) & (mode != 4)
+    assert len(messages['/control/compensation']) == len(messages['/control/nominal']) == len(t)
     compensation = [m for m, s in zip(messages['/control/compensation'], spinning) if s]
     assert any(m.thrust != 0.0 for m in compensation)
     assert all((m.torque.x, m.torque.y, m.torque.z) == (0.0, 0.0, 0.0) for m in compensation)
@@ -188,7 +189,7 @@ def test_emergency_landing_touches_down_slowly_and_level(emergency_runs, name):
     assert summary['max_impact_speed'] < 1.0
     _, tilt, _ = touchdown(out)
     assert tilt < 30.0
-    t, mode = modes(out)
+    _, mode = modes(out)
     assert mode[-1] == 4  # LANDED
 
 
@@ -215,8 +216,9 @@ def test_plain_linear_feedback_crashes_on_the_critical_fault(emergency_runs):
 def test_clip_allocation_loses_the_emergency_landing(emergency_runs):
     """Section 5.4's point, on section 5.3's emergency: the same 60 % fault allocated with clip
     (no QP under the motor bounds, yaw not given up: the yaw request saturates the motors and
-    takes roll and pitch with it) falls within 2.5 s of the fault, 45 deg tilted and 4.6 m
-    away (measured); wrench_qp lands level, within 0.6 m, 4.7 s after the fault."""
+    takes roll and pitch with it) touches down within 2.5 s of the fault, more than 30 deg
+    tilted and more than 2 m away (measured: 1.6 s, 46 deg, 4.6 m); wrench_qp lands later than
+    4 s after it, tilted less than 10 deg, within 0.6 m (measured: 4.7 s, 4 deg, 0.41 m)."""
     t_clip, tilt_clip, at_clip = touchdown(emergency_runs['loe60_clip'][0])
     t_qp, tilt_qp, at_qp = touchdown(emergency_runs['loe60'][0])
     assert t_clip - EVENT < 2.5 < 4.0 < t_qp - EVENT

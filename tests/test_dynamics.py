@@ -4,13 +4,14 @@ Every test runs for both vehicle parameter sets of qt_common/vehicles.
 """
 import dataclasses
 import math
+import os
 
 import numpy as np
 import pytest
 
 from qt_common.conventions import GRAVITY, MOTOR_NAMES, euler_from_quaternion
 from qt_common.conventions import quaternion_from_euler, rotation_matrix
-from qt_common.vehicle import effectiveness_matrix, load_vehicle
+from qt_common.vehicle import VEHICLE_DIR, effectiveness_matrix, load_vehicle
 from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
 
 DT = 1e-3  # [s] default physics step
@@ -399,3 +400,15 @@ def test_tilt_beyond_90_degrees_crashes(params):
     assert sim.rotor_speeds == (0.0,) * 4
     run(sim, 2.0, (1.0,) * 4)
     assert sim.on_ground and sim.tilt == 0.0 and sim.rotor_speeds == (0.0,) * 4
+
+
+@pytest.mark.parametrize('value', [-0.01, float('nan'), True, 'high'])
+def test_a_bad_quadratic_drag_is_refused_naming_it(tmp_path, value):
+    """A vehicle file whose quadratic_drag is negative, not finite or not a number is refused
+    at load, naming the field."""
+    text = open(os.path.join(VEHICLE_DIR, 'ardrone2.yaml'), encoding='utf-8').read()
+    text = text.replace('quadratic_drag: 0.0 ', f'quadratic_drag: {value} ', 1)
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises(ValueError, match='quadratic_drag'):
+        load_vehicle(str(path))

@@ -87,8 +87,8 @@ def test_controller_obeys_the_supervisor_override_of_the_step_before(
     """Given use_supervisor, the vehicle hovering at its nominal set-point (2 m) and at step 1
     the supervisor/state of step 0 with an emergency override: the controller flies the
     override (set-point 1 m below: less than hover thrust; psi_dot_d = 10 rad/s: a positive yaw
-    torque) with the spinning vehicle's law (yaw-rate mode: thrust_direction), stops the motors when told (LANDED), and holds a finite output on a non-finite
-    override."""
+    torque) with the spinning vehicle's law (yaw-rate mode: thrust_direction), stops the motors
+    when told (LANDED), and holds a finite output on a non-finite override."""
     node, executor = ros_node
     answers = []
     node.create_subscription(ControlEffort, 'control/nominal', answers.append, qos.LOCKSTEP)

@@ -2,8 +2,8 @@
 
 ``ch5_gust_qp`` (section 5.4.1): hover in an intermittent 60 km/h leaf-blower gust, UDE
 observer on, allocated with thesis_qp and with clip (wrench_qp's bounds are covered by
-test_allocation.py and the node tests; in this gust it flew as the other two). ``ch5_two_rotor_helix`` (5.4.2):
-the helix with 40 % LoE on M1 at 28 s and 20 % on M2 at 44 s, observer and supervisor on,
+test_allocation.py and the node tests; in this gust it flew as the other two).
+``ch5_two_rotor_helix`` (5.4.2): the helix with 40 % LoE on M1 at 28 s and 20 % on M2 at 44 s, observer and supervisor on,
 with thesis_qp (the thesis's architecture, (5.16)-(5.22)) and with clip.
 """
 import json
@@ -34,9 +34,10 @@ NO_HELIX_SATURATION = ('measured: no motor saturates in ch5_two_rotor_helix (lar
                        '(3-D RMSE 0.1695 m after the first fault in both, no crash)')
 # Measured (seed 1): in our model the 60 km/h jet (16.7 m/s at the vehicle, linear drag
 # 0.10 N/(m/s): 1.7 N, a 22 deg lean; no jet torque on the rotors is modelled) never drives a
-# wanted motor command out of [0, 1]: all three modes command within [0.469, 0.706], the QP
-# modes take the exact-inverse shortcut every step, and the three runs are identical
-# (z IAE 0.3643 m s, RMSE 0.0397 m from 6 s in each). The thesis's finding does not show here.
+# wanted motor command out of [0, 1]: thesis_qp, wrench_qp (not run here) and clip command
+# within [0.469, 0.706], the QP modes take the exact-inverse shortcut every step, and the runs
+# are identical (z IAE 0.3643 m s, RMSE 0.0397 m from 6 s in each). The thesis's finding does
+# not show here.
 NO_GUST_SATURATION = ('measured: no motor saturates in ch5_gust_qp (commands 0.469-0.706), '
                       'so thesis_qp and clip fly identically (z IAE 0.3643, '
                       'RMSE 0.0397 each)')
@@ -108,12 +109,13 @@ def commands_of(messages):
 
 
 # ----------------------------------------------------------------------------- ch5_gust_qp
-def test_gust_qp_commands_never_leave_the_motor_bounds(gust_runs, mode='thesis_qp'):
+def test_gust_qp_commands_never_leave_the_motor_bounds(gust_runs):
     """Given the gust run allocated with thesis_qp, every motor command is finite and in
     [0, 1], none is a safe fallback (a QP solution more than 1e-6 outside the bounds would be
     one), and the allocation replayed offline from the recorded u_n, u_zeta and supervisor
     state gives the recorded command *before* the node's final clamp: the QP itself stayed in
     bounds; the saturation flags are those of the exact inverse."""
+    mode = 'thesis_qp'
     summary, messages = gust_runs[mode]
     assert summary['crashed'] is False
     command, saturated, fallback = commands_of(messages)

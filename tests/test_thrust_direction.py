@@ -75,6 +75,20 @@ def test_the_tilt_asked_for_is_limited():
     assert direction[0] / direction[1] == pytest.approx(0.75)
 
 
+def test_a_wanted_force_without_upward_part_asks_for_level_and_no_thrust():
+    """Falling far too slowly to follow (wanted acceleration below -g) or no force at all:
+    the rotors cannot pull down, so the direction is e_3 (or the largest tilt towards a
+    horizontal part) and the thrust is zero; nothing raises, nothing is upside down."""
+    assert tilt_limited_direction((0.0, 0.0, -3.0), 0.5) == (0.0, 0.0, 1.0)
+    assert tilt_limited_direction((0.0, 0.0, 0.0), 0.5) == (0.0, 0.0, 1.0)
+    sideways = tilt_limited_direction((1.0, 0.0, -3.0), 0.5)
+    assert sideways == pytest.approx((math.sin(0.5), 0.0, math.cos(0.5)))
+    law = ThrustDirectionFeedback(VEHICLE)
+    output = law.update(state(position=(0.0, 0.0, 50.0)), hover_reference((0, 0, 2)))
+    assert output.thrust == 0.0
+    assert rotation_matrix(output.desired_quaternion)[2][2] == pytest.approx(1.0)
+
+
 @pytest.mark.parametrize('max_tilt', [0.0, math.pi / 2, float('nan'), -0.1])
 def test_an_out_of_range_tilt_limit_is_refused(max_tilt):
     with pytest.raises(ValueError, match='max_tilt'):
@@ -117,10 +131,12 @@ def test_the_euler_angle_law_5_3_loses_the_spinning_vehicle():
     assert sim.crashed or (tilt > 3.0 and drift > 0.3)
 
 
-def test_without_the_motor_lag_lead_the_spin_is_unstable():
+@pytest.mark.parametrize('lead', [0.0, -1.0])
+def test_without_the_motor_lag_lead_or_with_it_reversed_the_spin_is_unstable(lead):
     """The torque lead of the motor lag (the torque turns at -r in the body while the rotors
-    follow it with ~35 ms of lag) is what keeps the spin's nutation damped."""
+    follow it with ~35 ms of lag) is what keeps the spin's nutation damped: without it, or
+    turned the other way, the same flight tips over."""
     law = ThrustDirectionFeedback(VEHICLE)
-    law.motor_lag = 0.0
+    law.motor_lag *= lead
     sim, tilt, drift, _ = spin_with_fault(law)
     assert sim.crashed or tilt > 10.0

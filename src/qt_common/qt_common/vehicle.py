@@ -92,7 +92,8 @@ def load_vehicle(name_or_path):
         if not all(math.isfinite(v) and v >= 0 for v in values[key]):
             raise ValueError(f'{path}: {key} needs three finite values >= 0')
     drag = values['quadratic_drag']
-    if not (isinstance(drag, (int, float)) and math.isfinite(drag) and drag >= 0):
+    if isinstance(drag, bool) or not isinstance(drag, (int, float)) or not (
+            math.isfinite(drag) and drag >= 0):
         raise ValueError(f'{path}: quadratic_drag must be a finite number >= 0, got {drag!r}')
     values['quadratic_drag'] = float(drag)
     if not 0 <= values['min_rotor_speed'] < values['max_rotor_speed']:

@@ -1,11 +1,11 @@
-"""The linear feedback (5.3) on the thrust direction: the emergency modes' law for a spinning vehicle.
+"""(5.3) on the thrust direction: the emergency modes' law for a spinning vehicle.
 
-Section 5.3's reconfiguration gives up yaw: the vehicle spins about its z axis (about 5 rad/s
-for the ardrone2 at 60 % LoE). (5.3) as written acts on the Euler angles and damps the body
-rates p, q towards zero. A tilt that is fixed in the world is seen from a body spinning at r
+Section 5.3's reconfiguration gives up yaw: the vehicle spins about its z axis (about 9 rad/s
+for the ardrone2 at 60 % LoE under psi_dot_d = 10 rad/s). (5.3) as written acts on the Euler
+angles and damps the body rates p, q towards zero. A tilt that is fixed in the world is seen from a body spinning at r
 as a tilt that turns at -r, with body rates of size r times the tilt: the damping then holds
 the tilt fixed in the body, so that it turns with the vehicle, and the gyroscopic torques
-(J_z - J_y) q r, (J_x - J_z) p r (as large as the attitude loop's own at r = 5 rad/s) are not
+(J_z - J_y) q r, (J_x - J_z) p r (as large as the attitude loop's own at r = 9 rad/s) are not
 compensated. Both make (5.3) lag the tilt reference by tens of degrees during the spin, and the
 vehicle of ``ch5_loe60_emergency`` crashed (docs/ERRATA.md).
 
@@ -18,12 +18,14 @@ direction n = R e_3 in the world frame, which is blind to the spin (reduced atti
 * tilt loop: n'' = -k_a (n - n_d) - d_a n' in the world frame, i.e. in base_link, where
   R^T n'' = omega x (omega x e_3) + omega' x e_3 = (q' + r p, -p' + r q, .):
   q'_d = w_1 - r p and p'_d = r q - w_2 with w = -k_a R^T (n - n_d) - d_a (q, -p);
-* torque: tau = J omega'_d + omega x J omega (Euler's equation, with its gyroscopic term),
-  and tau_z = -J_z d_psi (r - psi_dot_d): the yaw loop of (5.3) on the rate alone.
+* torque: the roll and pitch rows of Euler's equation tau = J omega'_d + omega x J omega
+  (with the gyroscopic term), turned ahead by the motor lag T: tau + T tau', where a torque
+  fixed in the world has tau' = tau x omega in base_link; and tau_z = -J_z d_psi
+  (r - psi_dot_d), the yaw loop of (5.3) on the rate alone.
 
 Without spin and at small tilt, this is (5.3): the tests check the torques against
 :class:`qt_control.linear_feedback.LinearFeedback` near hover, and the recovery of a vehicle
-that spins at 5 rad/s, which (5.3) does not achieve.
+that spins at 9 rad/s, which (5.3) does not achieve.
 """
 import math
 
@@ -33,9 +35,15 @@ from qt_control.linear_feedback import LinearFeedbackGains
 
 
 def tilt_limited_direction(force, max_tilt):
-    """Unit vector (tuple) along ``force`` (world), tilted at most ``max_tilt`` [rad] from e_3."""
+    """Unit vector (tuple) along ``force`` (world), tilted at most ``max_tilt`` [rad] from e_3.
+
+    The rotors cannot pull down: a force with no upward part and no horizontal part gives e_3,
+    one with a horizontal part the largest tilt towards it.
+    """
     fx, fy, fz = force
     horizontal = math.hypot(fx, fy)
+    if horizontal == 0.0 and fz <= 0.0:
+        return (0.0, 0.0, 1.0)
     if horizontal == 0.0 or math.atan2(horizontal, max(fz, 1e-9)) <= max_tilt:
         norm = math.sqrt(fx * fx + fy * fy + fz * fz)
         return (fx / norm, fy / norm, fz / norm)

@@ -472,7 +472,8 @@ class Quadrotor:
                 ga * ca[2], gb * cb[2], gc * cc[2], gd * cd[2],
                 ga * ca[3], gb * cb[3], gc * cc[3], gd * cd[3],
                 1.0 / jx, 1.0 / jy, 1.0 / jz, jy - jz, jz - jx, jx - jy, dx, dy, dz,
-                self.params.quadratic_drag, gx, gy, gz, -self._payload_mass * GRAVITY, offset[0], offset[1], offset[2],
+                self.params.quadratic_drag, gx, gy, gz, -self._payload_mass * GRAVITY,
+                offset[0], offset[1], offset[2],
                 self._inv_tau_up, self._inv_tau_down)
 
     @staticmethod

@@ -23,7 +23,8 @@ computes step k in parallel). When it carries an override (the emergency modes o
 torque. In yaw-rate mode (yaw given up, the vehicle spins) ``emergency_law`` =
 ``thrust_direction`` flies the override with :class:`qt_control.thrust_direction.
 ThrustDirectionFeedback` ((5.3)'s gains on the thrust direction: the Euler-angle laws lose
-a spinning vehicle); ``nominal`` keeps the configured law.
+a spinning vehicle), with the ``linear_feedback.*`` gains when that is the law, else the
+linear_feedback preset (controller.yaml); ``nominal`` keeps the configured law.
 """
 import dataclasses
 import math
@@ -180,7 +181,8 @@ class Controller(LockstepNode, Node):
         if self.uses_track:
             self.create_subscription(TargetTrack, 'target/track',
                                      lambda m: self.on_input('track', m), qos.LOCKSTEP)
-        self.get_logger().info(f'law {law_name} for {vehicle.name}, '
+        self.get_logger().info(f'law {law_name} for {vehicle.name} (yaw-rate mode: '
+                               f'{self.emergency_law.name}), '
                                f'{"lockstep" if lockstep else "real time"}')
 
     def on_step(self, stamp, odom, inputs):

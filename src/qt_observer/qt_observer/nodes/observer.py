@@ -299,17 +299,19 @@ class Observer(LockstepNode, Node):
         if not (enabled and self.decision.compensation_enabled):
             return None, (0.0, 0.0)
         u = estimate.u_zeta
-        d_roll, d_pitch = tilt_to_attitude(u[0], u[1], yaw)
-        jx, jy, _ = self.inertia
-        ka = self.attitude_gain
-        out = (u[2], u[3] + jx * ka * d_roll, u[4] + jy * ka * d_pitch, u[5])
         override = self.decision.reference
         if override is not None and override.yaw_rate_mode:
             # Spinning (yaw given up): the x/y and attitude models are taken in the heading
             # and body frames, where a disturbance fixed in the world turns at -r; their
             # filtered estimates lag it by tens of degrees at r = 9 rad/s and would push the
             # wrong way. Only the thrust (z, map frame) compensation is fed back.
-            out, d_roll, d_pitch = (u[2], 0.0, 0.0, 0.0), 0.0, 0.0
+            d_roll = d_pitch = 0.0
+            out = (u[2], 0.0, 0.0, 0.0)
+        else:
+            d_roll, d_pitch = tilt_to_attitude(u[0], u[1], yaw)
+            jx, jy, _ = self.inertia
+            ka = self.attitude_gain
+            out = (u[2], u[3] + jx * ka * d_roll, u[4] + jy * ka * d_pitch, u[5])
         if not _finite(out):
             raise ValueError(f'the compensation is not finite: {out}')
         return out, (d_roll, d_pitch)
