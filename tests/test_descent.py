@@ -9,19 +9,12 @@ import numpy as np
 import pytest
 
 from qt_common.conventions import GRAVITY, quaternion_from_euler
-from qt_common.state import VehicleState
 from qt_common.vehicle import load_vehicle
 from qt_control.allocation import MotorAllocator
 from qt_control.descent import DescentGains, descent_wrench, sink_rate
-from plant_loop import RATE, airborne, hold, state_of
+from plant_loop import RATE, airborne, hold, state_at, state_of
 
 VEHICLE = load_vehicle('ardrone2')
-
-
-def state_at(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0), angles=(0.0, 0.0, 0.0),
-             rates=(0.0, 0.0, 0.0)):
-    return VehicleState(0, tuple(position), tuple(velocity), quaternion_from_euler(*angles),
-                        tuple(rates))
 
 
 def descend(mode='clip', position=(0.0, 0.0, 2.0), angles=(0.0, 0.0, 0.0),

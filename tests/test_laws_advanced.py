@@ -14,7 +14,6 @@ import pytest
 
 from qt_common.conventions import GRAVITY, euler_from_quaternion, quaternion_from_euler
 from qt_common.conventions import quaternion_multiply, rotation_matrix
-from qt_common.state import VehicleState
 from qt_common.vehicle import load_vehicle
 from qt_control.allocation import MotorAllocator
 from qt_control.finite_time import FiniteTimeGains, FiniteTimeSlidingMode, FiniteTimeTrajectory
@@ -32,7 +31,7 @@ from qt_control.quaternion_backstepping import printed_torque_3_99, tilt_quatern
 from qt_control.quaternion_backstepping import torque_3_97
 from qt_sim.camera import CameraModel, R_BODY_OPTICAL
 from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
-from plant_loop import RATE, hold, state_of
+from plant_loop import RATE, hold, state_at, state_of
 from test_law_presets import preset_gains
 
 VEHICLE = load_vehicle('ardrone2')
@@ -52,12 +51,6 @@ def make_law(name):
             'quaternion_backstepping': lambda: QuaternionBackstepping(VEHICLE),
             'finite_time': lambda: FiniteTimeSlidingMode(VEHICLE),
             'ibvs': make_ibvs}[name]()
-
-
-def state_at(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0), angles=(0.0, 0.0, 0.0),
-             rates=(0.0, 0.0, 0.0), stamp=0):
-    return VehicleState(stamp, tuple(position), tuple(velocity), quaternion_from_euler(*angles),
-                        tuple(rates))
 
 
 def track_of(state, target, previous=None, dt=1.0 / RATE):

@@ -27,6 +27,7 @@ from qt_control.nested_saturation import NestedSaturation, NestedSaturationGains
 from qt_control.nested_saturation import nested_saturation_acceleration, nested_saturation_angle
 from qt_control.nested_saturation import saturation
 from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
+from plant_loop import state_at
 
 VEHICLE = load_vehicle('ardrone2')
 LAWS = (LinearBackstepping, NonlinearBackstepping, NestedSaturation)
@@ -36,12 +37,6 @@ PHYSICS_STEPS = 2     # physics steps per control step: 1 kHz
 TABLE_3_1_NLB = (0.04, 0.035, 0.4, 0.1)
 TABLE_3_1_LB = (1.0, 1.2, 0.8, 0.1)
 TABLE_3_1_NS = (0.15, 0.22, 0.1, 0.3)
-
-
-def state_at(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0), angles=(0.0, 0.0, 0.0),
-             rates=(0.0, 0.0, 0.0)):
-    return VehicleState(0, tuple(position), tuple(velocity), quaternion_from_euler(*angles),
-                        tuple(rates))
 
 
 # ----------------------------------------------------------------------------- equilibrium

@@ -2,18 +2,13 @@
 import numpy as np
 import pytest
 
-from qt_common.conventions import GRAVITY, quaternion_from_euler
-from qt_common.state import VehicleState
+from qt_common.conventions import GRAVITY
 from qt_common.vehicle import load_vehicle
 from qt_control.law import hover_reference
 from qt_control.linear_feedback import LinearFeedback, LinearFeedbackGains, gain_matrix
+from plant_loop import state_at
 
 VEHICLE = load_vehicle('ardrone2')
-
-
-def state_at(position=(0.0, 0.0, 1.0), velocity=(0.0, 0.0, 0.0), angles=(0.0, 0.0, 0.0),
-             rates=(0.0, 0.0, 0.0)):
-    return VehicleState(0, position, velocity, quaternion_from_euler(*angles), rates)
 
 
 def test_zero_error_gives_hover_thrust_and_no_torque():

@@ -9,25 +9,19 @@ import random
 import numpy as np
 import pytest
 
-from qt_common.conventions import GRAVITY, quaternion_from_euler, rotation_matrix
-from qt_common.state import VehicleState
+from qt_common.conventions import GRAVITY, rotation_matrix
 from qt_common.vehicle import load_vehicle
 from qt_control.allocation import MotorAllocator
 from qt_control.law import Reference, hover_reference
 from qt_control.linear_feedback import LinearFeedback
 from qt_control.thrust_direction import ThrustDirectionFeedback, tilt_limited_direction
-from plant_loop import RATE, airborne, hold, state_of
+from plant_loop import RATE, airborne, hold, state_at, state_of
 
 VEHICLE = load_vehicle('ardrone2')
 
 
-def state(position=(0.0, 0.0, 2.0), velocity=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0),
-          rates=(0.0, 0.0, 0.0)):
-    return VehicleState(0, position, velocity, quaternion_from_euler(*euler), rates)
-
-
 def test_hover_needs_the_weight_and_no_torque():
-    output = ThrustDirectionFeedback(VEHICLE).update(state(), hover_reference((0, 0, 2)))
+    output = ThrustDirectionFeedback(VEHICLE).update(state_at((0.0, 0.0, 2.0)), hover_reference((0, 0, 2)))
     assert output.thrust == pytest.approx(VEHICLE.mass * GRAVITY, rel=1e-12)
     assert output.torque == pytest.approx((0.0, 0.0, 0.0), abs=1e-15)
 
@@ -38,7 +32,7 @@ def test_near_hover_without_spin_it_is_the_linear_feedback_5_3():
     linear, reduced = LinearFeedback(VEHICLE), ThrustDirectionFeedback(VEHICLE)
     for _ in range(50):
         yaw = rng.uniform(-math.pi, math.pi)
-        s = state((rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), 2.0),
+        s = state_at((rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), 2.0),
                   (rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), 0.0),
                   (rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), yaw),
                   (rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), 0.0))
@@ -54,7 +48,7 @@ def test_a_spinning_level_vehicle_gets_the_gyroscopic_torque_only():
     Euler's omega x J omega plus the damping and lag terms, of the gyroscopic sign."""
     law = ThrustDirectionFeedback(VEHICLE)
     omega = np.array([0.0, 0.2, 9.0])
-    output = law.update(state(rates=omega), Reference((0, 0, 2), (0, 0, 0), (0, 0, 0), 0.0, 9.0))
+    output = law.update(state_at((0.0, 0.0, 2.0), rates=omega), Reference((0, 0, 2), (0, 0, 0), (0, 0, 0), 0.0, 9.0))
     _, da = law.gains.roll_pitch
     # q' wanted = -da q - r p = -da q; p' wanted = r q: the world-frame tilt rate is damped.
     omega_dot = np.array([omega[2] * omega[1], -da * omega[1], 0.0])
@@ -67,7 +61,7 @@ def test_a_spinning_level_vehicle_gets_the_gyroscopic_torque_only():
 
 def test_the_tilt_asked_for_is_limited():
     law = ThrustDirectionFeedback(VEHICLE, max_tilt=math.radians(20.0))
-    output = law.update(state(position=(-30.0, 10.0, 2.0)), hover_reference((0, 0, 2)))
+    output = law.update(state_at(position=(-30.0, 10.0, 2.0)), hover_reference((0, 0, 2)))
     tilt = math.acos(rotation_matrix(output.desired_quaternion)[2][2])
     assert tilt == pytest.approx(math.radians(20.0), abs=1e-9)
     direction = tilt_limited_direction((3.0, 4.0, 1.0), math.radians(20.0))
@@ -84,7 +78,7 @@ def test_a_wanted_force_without_upward_part_asks_for_level_and_no_thrust():
     sideways = tilt_limited_direction((1.0, 0.0, -3.0), 0.5)
     assert sideways == pytest.approx((math.sin(0.5), 0.0, math.cos(0.5)))
     law = ThrustDirectionFeedback(VEHICLE)
-    output = law.update(state(position=(0.0, 0.0, 50.0)), hover_reference((0, 0, 2)))
+    output = law.update(state_at(position=(0.0, 0.0, 50.0)), hover_reference((0, 0, 2)))
     assert output.thrust == 0.0
     assert rotation_matrix(output.desired_quaternion)[2][2] == pytest.approx(1.0)
 

@@ -59,9 +59,12 @@ class VehicleParams:
                      for a in MOTOR_AZIMUTH)
 
 
-def _check_positive(name, value):
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ValueError(f'vehicle parameter {name} must be a finite number > 0, got {value!r}')
+def _check_number(name, value, allow_zero=False):
+    """A finite number (not a bool) > 0, or >= 0 with ``allow_zero``, else ValueError."""
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not (number and math.isfinite(value) and (value > 0 or allow_zero and value == 0)):
+        raise ValueError(f'vehicle parameter {name} must be a finite number '
+                         f'{">=" if allow_zero else ">"} 0, got {value!r}')
 
 
 def load_vehicle(name_or_path):
@@ -85,17 +88,14 @@ def load_vehicle(name_or_path):
             raise ValueError(f'{path}: {key} needs three values')
     for key in ('mass', 'arm_length', 'thrust_coefficient', 'drag_torque_coefficient',
                 'max_rotor_speed', 'motor_time_constant_up', 'motor_time_constant_down'):
-        _check_positive(key, values[key])
+        _check_number(key, values[key])
     for i, value in enumerate(values['inertia']):
-        _check_positive(f'inertia[{i}]', value)
+        _check_number(f'inertia[{i}]', value)
     for key in ('linear_drag', 'rotational_drag'):
         if not all(math.isfinite(v) and v >= 0 for v in values[key]):
             raise ValueError(f'{path}: {key} needs three finite values >= 0')
-    drag = values['quadratic_drag']
-    if isinstance(drag, bool) or not isinstance(drag, (int, float)) or not (
-            math.isfinite(drag) and drag >= 0):
-        raise ValueError(f'{path}: quadratic_drag must be a finite number >= 0, got {drag!r}')
-    values['quadratic_drag'] = float(drag)
+    _check_number('quadratic_drag', values['quadratic_drag'], allow_zero=True)
+    values['quadratic_drag'] = float(values['quadratic_drag'])
     if not 0 <= values['min_rotor_speed'] < values['max_rotor_speed']:
         raise ValueError(f'{path}: need 0 <= min_rotor_speed < max_rotor_speed')
     return VehicleParams(**values)
