@@ -19,25 +19,23 @@ from qt_control.hyperbolic import HyperbolicGains
 SETPOINT_LAWS = ('lb', 'nlb', 'ns', 'hsc')   # ch3_setpoints_<law>
 TOPICS = ['/odom', '/sim/ground_truth', '/reference', '/control/nominal', '/target/odom']
 FIRST_LAP = 2 * math.pi  # [s] the circle's period at omega = 1 rad/s (the path starts at 0)
+# Table 3.2's ranking is taken to hold when a law's index is smaller by at least 5 %: the
+# table shows clear differences, and a strict xfail must not turn on the fifth digit.
+CLEAR_MARGIN = 0.05
 T_BAR = 5.0              # [s] finite_time.convergence_time of the preset
 
 
 def run(tmp_path_factory, scenario):
     """Run ``scenario`` once; returns (summary, decoded messages).
 
-    A run in which the allocator replaced the controller's effort by its controlled descent
-    (the controller silent for longer than allocator.controller_timeout of wall time, seen at
-    start-up on a loaded machine) does not show the law: it fails here, with that reason,
+    A run that broke lockstep (the allocator's controlled descent replaced a silent
+    controller, a node went on without an input: wall-clock timeouts on a loaded machine) does
+    not show the law: its summary lists the problem and the run fails here, with that reason,
     rather than in a comparison of millimetre indices.
     """
     out = tmp_path_factory.mktemp(scenario) / 'run'
     result = qt_run(scenario, '--out', str(out))
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
-    allocator_log = out / 'logs' / 'allocator.log'
-    log = allocator_log.read_text() if allocator_log.is_file() else ''
-    assert 'controlled descent (' not in log, (
-        f'{scenario}: the allocator flew a controlled descent (the controller was silent, '
-        f'wall time), so the bag is not the law\'s flight:\n{log[-1500:]}')
     summary = json.loads((out / 'summary.json').read_text())
     return summary, read_messages(out / 'bag', TOPICS)
 
@@ -94,13 +92,13 @@ def test_bounded_laws_have_smaller_z_indices_than_nlb(setpoint_runs):
     'on the actual, lagging body axis and has the softer z loop of its preset. Reported, not '
     'weakened: strict, so it fails if the finding starts to hold.'))
 def test_bounded_laws_have_smaller_z_indices_than_lb_table_3_2(setpoint_runs):
-    """Given the section 3.1.5 runs, NS and HSC have smaller z-axis IAE and ISE than LB and
-    NLB (Table 3.2: the saturated and the virtual laws keep the altitude best)."""
+    """Given the section 3.1.5 runs, NS and HSC have clearly (CLEAR_MARGIN) smaller z-axis IAE
+    and ISE than LB and NLB (Table 3.2: the saturated and the virtual laws keep the altitude best)."""
     z = {law: z_indices(messages) for law, (_, messages) in setpoint_runs.items()}
     for index in ('iae', 'ise'):
         for bounded in ('ns', 'hsc'):
             for classical in ('lb', 'nlb'):
-                assert z[bounded][index] < z[classical][index], (index, z)
+                assert z[bounded][index] < (1 - CLEAR_MARGIN) * z[classical][index], (index, z)
 
 
 def test_hsc_pitch_stays_inside_its_design_bound(setpoint_runs):

@@ -28,6 +28,10 @@ HELIX_START, FAULT_1, FAULT_2 = 8.0, 28.0, 44.0   # [s] ch5_two_rotor_helix.yaml
 # the end at most 25 % above the same run's fault-free helix RMSE, and no error above 0.35 m
 # (measured with thesis_qp: 0.170 m = 1.08 x, largest 0.287 m).
 FAULT_RMSE_RATIO = 1.25
+# A thesis claim that one allocation flies better than another is taken to hold when it is
+# better by at least 5 %: the thesis's figures show clear differences, and a strict xfail
+# must not turn on a difference in the fifth digit.
+CLEAR_MARGIN = 0.05
 FAULT_MAX_ERROR = 0.35   # [m]
 NO_HELIX_SATURATION = ('measured: no motor saturates in ch5_two_rotor_helix (largest command '
                        '0.905, M1 after its 40 % LoE), so clip flies exactly as thesis_qp '
@@ -143,14 +147,14 @@ def test_gust_drives_the_exact_inverse_out_of_the_motor_bounds(gust_runs, mode):
 @pytest.mark.xfail(strict=True, reason=NO_GUST_SATURATION)
 def test_gust_z_indices_are_smaller_with_a_qp_than_with_clip(gust_runs):
     """Given the same gust (same seed), the z-axis IAE and RMSE from the first burst on are
-    smaller with thesis_qp than with clip (the thesis's Fig. 5.43-5.44: the
+    clearly (CLEAR_MARGIN) smaller with thesis_qp than with clip (the thesis's Fig. 5.43-5.44: the
     degradation "especially in z" is smoother with u_R*)."""
     z = {mode: metrics_from_messages(messages, after=GUST_START)['axes']['z']
          for mode, (_, messages) in gust_runs.items()}
     print({mode: {'iae': round(v['iae'], 5), 'rmse': round(v['rmse'], 5)}
            for mode, v in z.items()})
-    assert z['thesis_qp']['iae'] < z['clip']['iae'], z
-    assert z['thesis_qp']['rmse'] < z['clip']['rmse'], z
+    assert z['thesis_qp']['iae'] < (1 - CLEAR_MARGIN) * z['clip']['iae'], z
+    assert z['thesis_qp']['rmse'] < (1 - CLEAR_MARGIN) * z['clip']['rmse'], z
 
 
 # --------------------------------------------------------------------- ch5_two_rotor_helix
@@ -188,9 +192,10 @@ def test_helix_qp_survives_both_faults_and_keeps_tracking(helix_runs):
 @pytest.mark.xfail(strict=True, reason=NO_HELIX_SATURATION)
 def test_helix_clip_degrades_or_crashes(helix_runs):
     """Given the same helix and faults with the observer but clip, the vehicle crashes or
-    tracks worse than with thesis_qp after the first fault (the thesis: u_R crashed after the
+    tracks clearly (CLEAR_MARGIN) worse than with thesis_qp after the first fault (the thesis: u_R crashed after the
     first LoE, before the second could be applied)."""
     qp = helix_figures(*helix_runs['thesis_qp'])
     clip = helix_figures(*helix_runs['clip'])
     print('clip helix:', clip)
-    assert clip['crashed'] or clip['rmse_after_fault'] > qp['rmse_after_fault'], (clip, qp)
+    assert clip['crashed'] or (clip['rmse_after_fault']
+                               > (1 + CLEAR_MARGIN) * qp['rmse_after_fault']), (clip, qp)

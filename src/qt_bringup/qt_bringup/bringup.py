@@ -26,6 +26,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from qt_common import qos
+from qt_common.lockstep import LOCKSTEP_BROKEN
 from qt_msgs.msg import SimEvent, SimStatus
 from qt_bringup.bag_recover import recover
 from qt_bringup.scenario import NODES, node_parameters
@@ -80,21 +81,27 @@ class NodeProcess:
         self.process = subprocess.Popen(command, stdout=self.log, stderr=subprocess.STDOUT,
                                         stdin=subprocess.DEVNULL, env=env,
                                         start_new_session=True)
+        self.interrupted = False
 
     def poll(self):
         return self.process.poll()
 
+    def interrupt(self):
+        """SIGINT, once, if it still runs (a second one would cut its clean stop short)."""
+        if not self.interrupted and self.process.poll() is None:
+            self.interrupted = True
+            self.process.send_signal(signal.SIGINT)
+
     def stop(self, timeout):
         """SIGINT, then SIGKILL after ``timeout``; returns the exit status (None if killed)."""
-        if self.process.poll() is None:
-            self.process.send_signal(signal.SIGINT)
-            try:
-                self.process.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.process.pid, signal.SIGKILL)
-                self.process.wait()
-                self.log.close()
-                return None
+        self.interrupt()
+        try:
+            self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait()
+            self.log.close()
+            return None
         self.log.close()
         return self.process.returncode
 
@@ -258,12 +265,28 @@ class Run:
             rclpy.try_shutdown(context=context)
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
+        if not self.realtime:
+            self.problems += self.lockstep_breaks()
         summary = summarize(self.scenario, bag_dir, problems=self.problems,
-                            interrupted=self.interrupted,
+                            interrupted=self.interrupted, lockstep=not self.realtime,
                             wall_time=time.monotonic() - wall_start)
         with open(os.path.join(self.out_dir, 'summary.json'), 'w', encoding='utf-8') as stream:
             json.dump(summary, stream, indent=2)
         return summary
+
+    def lockstep_breaks(self):
+        """A problem for each node whose log says it went on without an input (wall clock)."""
+        problems = []
+        for name, process in self.processes.items():
+            try:
+                with open(process.log_path, encoding='utf-8', errors='replace') as stream:
+                    line = next((line for line in stream if LOCKSTEP_BROKEN in line), None)
+            except OSError:
+                continue
+            if line is not None:
+                problems.append(f'{name} went on without an input on its wall-clock timeout, so '
+                                f'this run depends on timing: {line.strip()}')
+        return problems
 
     def on_signal(self, signum, frame):
         self.interrupted = True
@@ -272,15 +295,20 @@ class Run:
         self.status = msg
 
     def shutdown(self):
-        """Stop every node (the recorder last, after it drained); nothing is left behind."""
-        for name, process in self.processes.items():
-            if name == 'recorder':
-                continue
-            died_before = process.poll() is not None
+        """Stop every node (the recorder last, after it drained); nothing is left behind.
+
+        The nodes are interrupted together; each waits until its messages are delivered
+        before it exits (``qt_common.node_main``), so the recorder, still running, gets them.
+        """
+        nodes = {name: process for name, process in self.processes.items() if name != 'recorder'}
+        died_before = {name for name, process in nodes.items() if process.poll() is not None}
+        for process in nodes.values():
+            process.interrupt()
+        for name, process in nodes.items():
             status = process.stop(STOP_TIMEOUT)
             if status is None:
                 self.problems.append(f'{name} did not stop within {STOP_TIMEOUT:g} s: killed')
-            elif status != 0 and not died_before:
+            elif status != 0 and name not in died_before:
                 self.problems.append(f'{name} exited with status {status} when stopped')
         recorder = self.processes.get('recorder')
         if recorder is not None:

@@ -7,6 +7,11 @@ from qt_bringup.bag_reader import position_errors, read_messages, stamps
 from qt_common.conventions import stamp_to_ns
 
 MODE_NAMES = {0: 'SAFE', 1: 'EMERGENCY', 2: 'SAFE_ZONE', 3: 'LANDING', 4: 'LANDED'}
+# Topics published on a regular grid of control steps (every step, or every p steps) for the
+# whole flight in lockstep: a gap or a missing tail means the bag lost messages.
+GRID_TOPICS = ('/odom', '/imu', '/sim/ground_truth', '/reference', '/control/nominal',
+               '/control/compensation', '/supervisor/state', '/observer/disturbance',
+               '/observer/rotor_faults', '/motors/command', '/target/odom', '/camera/image_raw')
 
 
 def _round(value, digits=5):
@@ -89,15 +94,55 @@ def check_criteria(success, figures):
     return results
 
 
-def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None):
-    """The summary dict of a run whose bag is ``bag_dir`` (None if it never started)."""
+def lockstep_problems(messages, duration):
+    """What in a lockstep run's messages breaks "same scenario and seed, same bag".
+
+    A grid topic (GRID_TOPICS) with a gap or without its messages up to ``duration`` [s] (the
+    recorder lost them, or a node stopped), plant command timeouts (it held the last command
+    on the wall clock) and motor commands that are the allocator's safe fallback (its
+    wall-clock watchdog, or bad inputs).
+    """
+    end = round(duration * 1e9)  # t_N: the state after the last command
+    problems, incomplete = [], []
+    for topic in GRID_TOPICS:
+        t = np.array([stamp_to_ns(m.header.stamp) for m in messages.get(topic, [])])
+        if len(t) < 2:
+            continue
+        period = int(np.diff(t).min())
+        gaps = int(np.count_nonzero(np.diff(t) != period))
+        if gaps or t[-1] + period < end - period // 2:
+            incomplete.append(f'{topic} ({len(t)} messages, {gaps} gaps, the last at '
+                              f't = {t[-1] / 1e9:.3f} s)')
+    if incomplete:
+        problems.append(f'incomplete in the bag up to t = {end / 1e9:.3f} s (a publisher '
+                        f'stopped or the recorder lost messages): {", ".join(incomplete)}')
+    statuses = messages.get('/sim/status', [])
+    last = statuses[-1] if statuses else None
+    if last is not None and last.command_timeouts:
+        problems.append(f'the plant held the last command {last.command_timeouts} times on '
+                        f'its wall-clock timeout (lockstep broken)')
+    fallbacks = [m for m in messages.get('/motors/command', []) if m.safe_fallback]
+    if fallbacks:
+        problems.append(f'{len(fallbacks)} motor commands were the allocator\'s safe fallback, '
+                        f'the first at t = {stamp_to_ns(fallbacks[0].header.stamp) / 1e9:.3f} '
+                        f's: {fallbacks[0].status}')
+    return problems
+
+
+def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None,
+              lockstep=True):
+    """The summary dict of a run whose bag is ``bag_dir`` (None if it never started); a lockstep
+    run's problems include :func:`lockstep_problems`."""
     summary = {'scenario': scenario['name'], 'seed': scenario['seed'],
                'duration': scenario['duration'], 'bag': bag_dir,
                'wall_time': _round(wall_time, 2), 'problems': list(problems)}
     figures = {}
     if bag_dir is not None:
         try:
-            figures = flight_figures(read_messages(bag_dir), scenario['events'])
+            messages = read_messages(bag_dir)
+            figures = flight_figures(messages, scenario['events'])
+            if lockstep and not interrupted:
+                summary['problems'] += lockstep_problems(messages, scenario['duration'])
         except Exception as error:  # noqa: BLE001 - an unreadable bag is a result to report
             summary['problems'].append(f'the bag could not be read: {error}')
     criteria = check_criteria(scenario['success'], figures) if figures else []

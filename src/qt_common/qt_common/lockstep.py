@@ -15,6 +15,11 @@ from rclpy.executors import SingleThreadedExecutor
 from qt_common.conventions import stamp_to_ns
 
 
+# Starts the log line of a lockstep node that goes on without an input on its wall-clock
+# timeout: from there on the run depends on timing (the bring-up reports such a run).
+LOCKSTEP_BROKEN = 'lockstep broken'
+
+
 def step_period_ns(control_rate):
     """Length of one control step [ns] at ``control_rate`` [Hz] (an integer number of ns)."""
     return round(1e9 / control_rate)
@@ -209,8 +214,8 @@ class LockstepNode:
     def on_idle(self):
         waiting = self.sync.waiting_since
         if waiting is not None and time.monotonic() - waiting > self.input_timeout:
-            self.get_logger().error(f'inputs {self.sync.missing()} missing for '
-                                    f'{self.input_timeout:g} s: going on without them',
+            self.get_logger().error(f'{LOCKSTEP_BROKEN}: inputs {self.sync.missing()} missing '
+                                    f'for {self.input_timeout:g} s: going on without them',
                                     throttle_duration_sec=1.0)
             self.compute(force=True)
 

@@ -1,25 +1,54 @@
 """The ``main()`` every node shares: start, spin lean, stop cleanly, never die silently."""
 import os
+import signal
 import sys
+import time
 import traceback
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 
 from qt_common.lockstep import spin_lean
 from qt_common.params import ParameterError
 
 EXIT_BAD_PARAMETER = 2
 EXIT_FAILURE = 1
+FLUSH_TIMEOUT = 5.0  # [s] wall time a stopping node waits for its messages to be acknowledged
+
+
+def flush_publishers(node, timeout=FLUSH_TIMEOUT):
+    """Wait until every reliable subscriber (the recorder among them) acknowledged every
+    message the node published, at most ``timeout`` in all; False, logged, if one did not.
+
+    A DDS writer that is destroyed drops what its readers have not yet received: without this,
+    a recorder that lags behind on a loaded machine lost the last messages of a run.
+    """
+    deadline = time.monotonic() + timeout
+    for publisher in node.publishers:
+        left = max(0.0, deadline - time.monotonic())
+        if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+            node.get_logger().error(f'{publisher.topic_name}: messages not acknowledged by '
+                                    f'every subscriber within {timeout:g} s of stopping')
+            return False
+    return True
 
 
 def run_node(node_class, args=None):
-    """Create ``node_class()``, spin it with :func:`spin_lean` until shutdown, return a status.
+    """Create ``node_class()``, spin it with :func:`spin_lean` until SIGINT or SIGTERM, return a
+    status.
 
-    A refused parameter exits with status 2 and a message naming it and its accepted range;
-    any other exception is logged with its traceback and exits with status 1.
+    On the signal the node stops computing, waits for its published messages to be delivered
+    (:func:`flush_publishers`), and is destroyed. A refused parameter exits with status 2 and a
+    message naming it and its accepted range; any other exception is logged with its traceback
+    and exits with status 1.
     """
-    rclpy.init(args=args)
+    # rclpy's own handler would shut the context down at once, and a publisher of a shut-down
+    # context can no longer wait for acknowledgements: the signals raise KeyboardInterrupt.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     node = None
     status = 0
     try:
@@ -38,7 +67,12 @@ def run_node(node_class, args=None):
         print(f'[FATAL] {node_class.__name__} failed:\n{message}', file=sys.stderr, flush=True)
         status = EXIT_FAILURE
     finally:
+        # The stop is bounded (FLUSH_TIMEOUT): a second signal must not cut it short.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
+            if rclpy.ok() and not flush_publishers(node) and status == 0:
+                status = EXIT_FAILURE
             node.destroy_node()
         rclpy.try_shutdown()
     return status
