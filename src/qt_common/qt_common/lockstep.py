@@ -13,11 +13,16 @@ from rclpy import _rclpy_pybind11 as _rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from qt_common.conventions import stamp_to_ns
+from qt_common.params import declare
 
 
 # Starts the log line of a lockstep node that goes on without an input on its wall-clock
 # timeout: from there on the run depends on timing (the bring-up reports such a run).
 LOCKSTEP_BROKEN = 'lockstep broken'
+# [s] default wall time a lockstep node waits for a missing input (the plant for its command).
+# Only a dead or hung node should reach it: a step of a loaded 2-core machine took 80 ms on
+# average and never near a second, and every node's death is seen by the bring-up at once.
+LOCKSTEP_TIMEOUT = 10.0
 
 
 def step_period_ns(control_rate):
@@ -202,6 +207,12 @@ class LockstepNode:
     and implements ``on_step(stamp, trigger, inputs)``, called once per complete step in order.
     An input still missing after ``input_timeout`` wall seconds is logged and gone on without.
     """
+
+    def declare_input_timeout(self, missing='a missing input'):
+        """Declare and set ``input_timeout`` [s], the wait for ``missing``."""
+        self.input_timeout = declare(self, 'input_timeout', LOCKSTEP_TIMEOUT,
+                                     f'lockstep wait for {missing} before going on without it',
+                                     's', 0.01, 600.0)
 
     def on_trigger(self, msg):
         self.sync.push_trigger(msg)

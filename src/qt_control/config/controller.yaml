@@ -15,7 +15,7 @@
     control_rate: 500.0        # [Hz]
     lockstep: true             # wait for the reference stamped t_k
     reference_period_steps: 1  # [steps] the reference comes every this many steps
-    input_timeout: 2.0         # [s] wall time to wait for a missing input
+    input_timeout: 10.0        # [s] wall time to wait for a missing input (lockstep)
     use_supervisor: false      # obey supervisor/state (an observer in the graph; ch5_* scenarios)
     emergency_law: thrust_direction  # law in the supervisor's yaw-rate mode (spinning vehicle):
                                # thrust_direction (qt_control/thrust_direction.py) or nominal

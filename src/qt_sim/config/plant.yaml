@@ -7,7 +7,7 @@
     physics_rate: 1000.0       # [Hz] RK4 step (an integer multiple of control_rate)
     clock_rate: 50.0           # [Hz] /clock and sim/status
     lockstep: true             # wait for motors/command stamped t_k before each step
-    command_timeout: 2.0       # [s] wall time to wait for it before holding the last command
+    command_timeout: 10.0      # [s] wall time to wait for it before holding the last command
     duration: 0.0              # [s] simulated time to stop at (0: never)
     autostart: true            # false: wait for a START event on sim/events
     initial_position: [0.0, 0.0, 0.0]  # [m] map (ENU); z = 0 rests on the ground

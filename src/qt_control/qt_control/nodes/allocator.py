@@ -60,9 +60,7 @@ class Allocator(LockstepNode, Node):
                                     'supervisor/state (an observer runs in the graph)')
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         lockstep = declare(self, 'lockstep', True, 'wait for the inputs stamped t_k')
-        self.input_timeout = declare(self, 'input_timeout', 2.0,
-                                     'lockstep wait for a missing input before going on '
-                                     'without it', 's', 0.01, 60.0)
+        self.declare_input_timeout()
         self.controller_timeout = declare(
             self, 'controller_timeout', 3.0, 'wall time without control/nominal from a live '
             '(hung) controller, while a state waits for its command, before the controlled '

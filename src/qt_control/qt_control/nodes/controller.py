@@ -143,9 +143,7 @@ class Controller(LockstepNode, Node):
         lockstep = declare(self, 'lockstep', True, 'wait for the inputs stamped t_k')
         period = declare(self, 'reference_period_steps', 1,
                          'the reference comes every this many control steps', 'steps', 1, 10000)
-        self.input_timeout = declare(self, 'input_timeout', 2.0,
-                                     'lockstep wait for a missing input before going on without it',
-                                     's', 0.01, 60.0)
+        self.declare_input_timeout()
         self.use_supervisor = declare(self, 'use_supervisor', False,
                                       'obey supervisor/state (an observer runs in the graph)')
         inputs = {'reference': StampedInput(period)}

@@ -167,9 +167,7 @@ class Observer(LockstepNode, Node):
                                        'vehicle parameter set: a name or a YAML path'))
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         lockstep = declare(self, 'lockstep', True, 'wait for the inputs of the step before')
-        self.input_timeout = declare(self, 'input_timeout', 2.0,
-                                     'lockstep wait for a missing input before going on '
-                                     'without it', 's', 0.01, 60.0)
+        self.declare_input_timeout()
         declare(self, 'enabled', True, 'feed the UDE estimate back on control/compensation '
                 '(estimation goes on when false; may be changed at run time)')
         self.attitude_gain = declare(self, 'attitude_gain', 64.0,

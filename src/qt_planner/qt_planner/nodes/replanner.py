@@ -92,9 +92,7 @@ class Replanner(LockstepNode, Node):
         self.replan_period = declare(self, 'replan_period_steps', default_period,
                                      'replan every this many control steps (default: the '
                                      "MPC's sample time)", 'steps', 1, 10000)
-        self.input_timeout = declare(self, 'input_timeout', 2.0,
-                                     'lockstep wait for a missing target before going on '
-                                     'without it', 's', 0.01, 60.0)
+        self.declare_input_timeout('a missing target')
         try:
             params = dataclasses.replace(
                 base, constrained=constrained,

@@ -18,7 +18,7 @@ from sensor_msgs.msg import CameraInfo, Image, Imu
 
 from qt_common import qos
 from qt_common.conventions import BODY_FRAME, MOTOR_COUNT, ns_to_stamp, quaternion_to_ros
-from qt_common.lockstep import step_period_ns
+from qt_common.lockstep import LOCKSTEP_TIMEOUT, step_period_ns
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare
 from qt_common.state import VehicleState, fill_odometry
@@ -55,9 +55,9 @@ class Plant(Node):
                                   '/clock and sim/status publication rate', 'Hz', 1.0, 1000.0)
         self.lockstep = declare(self, 'lockstep', True,
                                 'wait for motors/command stamped t_k before each step')
-        self.command_timeout = declare(self, 'command_timeout', 2.0,
+        self.command_timeout = declare(self, 'command_timeout', LOCKSTEP_TIMEOUT,
                                        'lockstep wait for a motor command before holding the last',
-                                       's', 0.01, 60.0)
+                                       's', 0.01, 600.0)
         self.duration = declare(self, 'duration', 0.0,
                                 'simulated time at which the plant stops (0: never)', 's',
                                 0.0, 1e6)
