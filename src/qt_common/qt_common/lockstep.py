@@ -15,13 +15,12 @@ from rclpy.executors import SingleThreadedExecutor
 from qt_common.conventions import stamp_to_ns
 from qt_common.params import declare
 
-
 # Starts the log line of a lockstep node that goes on without an input on its wall-clock
 # timeout: from there on the run depends on timing (the bring-up reports such a run).
 LOCKSTEP_BROKEN = 'lockstep broken'
 # [s] default wall time a lockstep node waits for a missing input (the plant for its command).
-# Only a dead or hung node should reach it: a step of a loaded 2-core machine took 80 ms on
-# average and never near a second, and every node's death is seen by the bring-up at once.
+# Only a dead or hung node should reach it (the bring-up sees a node's death at once): on a
+# 2-core machine with a load average of 28, a step took 80 ms on average.
 LOCKSTEP_TIMEOUT = 10.0
 
 
