@@ -153,7 +153,7 @@ class _Housekeeping:
             self.executor.spin_once(timeout_sec=0)
 
 
-def spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.01):
+def spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.01, stop=None):
     """Spin ``node`` with one kept wait set over its topic subscriptions.
 
     The stock executor rebuilds its wait set for every callback (about 0.5 ms of CPU per
@@ -161,7 +161,8 @@ def spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.01):
     message is taken and handed to the subscription's callback. Everything else (parameter
     services, timers, the /clock subscription of the time source) is checked every
     ``housekeeping_period`` [s] and served by a stock executor when ready. ``idle()``, if
-    given, runs after each wake-up, for wall-clock timeouts.
+    given, runs after each wake-up, for wall-clock timeouts. It returns when the context is
+    shut down or ``stop.count`` (a ``node_main.StopRequest``) is non-zero.
     """
     context = node.context
     executor = SingleThreadedExecutor(context=context)
@@ -172,7 +173,7 @@ def spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.01):
     timeout_ns = int(wait_timeout * 1e9)
     next_housekeeping = 0.0
     try:
-        while context.ok():
+        while context.ok() and not (stop is not None and stop.count):
             wait_set.clear_entities()
             for sub in subscriptions:
                 wait_set.add_subscription(sub.handle)

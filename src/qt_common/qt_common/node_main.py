@@ -18,19 +18,39 @@ EXIT_FAILURE = 1
 FLUSH_TIMEOUT = 5.0  # [s] wall time a stopping node waits for its messages to be acknowledged
 
 
+class StopRequest:
+    """Counts SIGINT/SIGTERM deliveries; the handlers only count, the loop polls ``count``.
+
+    A handler that raised (KeyboardInterrupt) could interrupt a call into rclpy's C++ layer
+    half way, which then failed with an unrelated RuntimeError and ended the node with status 1.
+    """
+
+    def __init__(self):
+        """Install the handlers."""
+        self.count = 0
+        for number in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(number, self._handle)
+
+    def _handle(self, number, frame):
+        """Signal handler."""
+        self.count += 1
+
+
 def flush_publishers(node, timeout=FLUSH_TIMEOUT):
     """Wait until every reliable subscriber (the recorder among them) acknowledged every
     message the node published, at most ``timeout`` in all; False, logged, if one did not.
 
     A DDS writer that is destroyed drops what its readers have not yet received: without this,
-    a recorder that lags behind on a loaded machine lost the last messages of a run.
+    a recorder that lags behind on a loaded machine lost the last messages of a run. A reader
+    that is gone without a word (a killed process) is waited for until the timeout; whether
+    the bag is complete is checked by the run's summary, not here.
     """
     deadline = time.monotonic() + timeout
     for publisher in node.publishers:
         left = max(0.0, deadline - time.monotonic())
         if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
-            node.get_logger().error(f'{publisher.topic_name}: messages not acknowledged by '
-                                    f'every subscriber within {timeout:g} s of stopping')
+            node.get_logger().warning(f'{publisher.topic_name}: messages not acknowledged by '
+                                      f'every subscriber within {timeout:g} s of stopping')
             return False
     return True
 
@@ -44,21 +64,20 @@ def run_node(node_class, args=None):
     message naming it and its accepted range; any other exception is logged with its traceback
     and exits with status 1.
     """
-    # rclpy's own handler would shut the context down at once, and a publisher of a shut-down
-    # context can no longer wait for acknowledgements: the signals raise KeyboardInterrupt.
+    # rclpy's own handlers would shut the context down at once, and a publisher of a shut-down
+    # context can no longer wait for acknowledgements.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    stop = StopRequest()
     node = None
     status = 0
     try:
         node = node_class()
         spin_lean(node, idle=getattr(node, 'on_idle', None),
-                  wait_timeout=getattr(node, 'wait_timeout', 0.01))
+                  wait_timeout=getattr(node, 'wait_timeout', 0.01), stop=stop)
     except ParameterError as error:
         print(f'[FATAL] {error}', file=sys.stderr, flush=True)
         status = EXIT_BAD_PARAMETER
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     except Exception:  # noqa: BLE001 - a node must say why it dies
         message = traceback.format_exc()
@@ -67,12 +86,9 @@ def run_node(node_class, args=None):
         print(f'[FATAL] {node_class.__name__} failed:\n{message}', file=sys.stderr, flush=True)
         status = EXIT_FAILURE
     finally:
-        # The stop is bounded (FLUSH_TIMEOUT): a second signal must not cut it short.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
-            if rclpy.ok() and not flush_publishers(node) and status == 0:
-                status = EXIT_FAILURE
+            if rclpy.ok():
+                flush_publishers(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return status

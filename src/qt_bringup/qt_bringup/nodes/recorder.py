@@ -15,7 +15,6 @@ signal ends the drain at once), closes the bag and exits 0.
 """
 
 import importlib
-import signal
 import sys
 import time
 
@@ -29,6 +28,7 @@ from rclpy.qos import (
 from rclpy.signals import SignalHandlerOptions
 
 from qt_bringup.bag_writer import BagWriter
+from qt_common.node_main import StopRequest
 from qt_bringup.msg_definitions import message_definition, type_hash
 
 READER_DEPTH = 5000
@@ -71,20 +71,6 @@ def message_class(type_name):
     """The Python message class of 'pkg/msg/Type'."""
     package, namespace, name = type_name.split('/')
     return getattr(importlib.import_module(f'{package}.{namespace}'), name)
-
-
-class StopRequest:
-    """Counts SIGINT/SIGTERM deliveries (handlers only set a flag; the loop polls it)."""
-
-    def __init__(self):
-        """Install the handlers."""
-        self.count = 0
-        for number in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(number, self._handle)
-
-    def _handle(self, number, frame):
-        """Signal handler."""
-        self.count += 1
 
 
 class Recorder:
