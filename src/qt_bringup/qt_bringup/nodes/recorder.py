@@ -28,8 +28,8 @@ from rclpy.qos import (
 from rclpy.signals import SignalHandlerOptions
 
 from qt_bringup.bag_writer import BagWriter
-from qt_common.node_main import StopRequest
 from qt_bringup.msg_definitions import message_definition, type_hash
+from qt_common.node_main import StopRequest
 
 READER_DEPTH = 5000
 MAX_WAIT_NS = 100_000_000      # bounds how long a signal waits to be seen
