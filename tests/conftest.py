@@ -9,6 +9,10 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# A thesis claim that one law or allocation does better than another is taken to hold when it
+# does better by at least 5 %: the thesis's tables and figures show clear differences, and a
+# strict xfail must not turn on a difference in the fifth digit.
+CLEAR_MARGIN = 0.05
 
 if not os.environ.get('AMENT_PREFIX_PATH', '').count('install/qt_msgs'):
     raise pytest.UsageError('run the tests with ./qt test (it builds and sources the workspace)')

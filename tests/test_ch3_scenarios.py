@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import qt_run
+from conftest import CLEAR_MARGIN, qt_run
 from qt_bringup.bag_reader import read_messages, stamps
 from qt_bringup.metrics import euler_from_quaternions, metrics_from_messages, tracking_signals
 from qt_control.hyperbolic import HyperbolicGains
@@ -19,9 +19,6 @@ from qt_control.hyperbolic import HyperbolicGains
 SETPOINT_LAWS = ('lb', 'nlb', 'ns', 'hsc')   # ch3_setpoints_<law>
 TOPICS = ['/odom', '/sim/ground_truth', '/reference', '/control/nominal', '/target/odom']
 FIRST_LAP = 2 * math.pi  # [s] the circle's period at omega = 1 rad/s (the path starts at 0)
-# Table 3.2's ranking is taken to hold when a law's index is smaller by at least 5 %: the
-# table shows clear differences, and a strict xfail must not turn on the fifth digit.
-CLEAR_MARGIN = 0.05
 T_BAR = 5.0              # [s] finite_time.convergence_time of the preset
 
 

@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import qt_run
+from conftest import CLEAR_MARGIN, qt_run
 from qt_bringup.bag_reader import read_messages, stamps
 from qt_bringup.metrics import metrics_from_messages, tracking_signals
 from qt_common.vehicle import load_vehicle
@@ -28,10 +28,6 @@ HELIX_START, FAULT_1, FAULT_2 = 8.0, 28.0, 44.0   # [s] ch5_two_rotor_helix.yaml
 # the end at most 25 % above the same run's fault-free helix RMSE, and no error above 0.35 m
 # (measured with thesis_qp: 0.170 m = 1.08 x, largest 0.287 m).
 FAULT_RMSE_RATIO = 1.25
-# A thesis claim that one allocation flies better than another is taken to hold when it is
-# better by at least 5 %: the thesis's figures show clear differences, and a strict xfail
-# must not turn on a difference in the fifth digit.
-CLEAR_MARGIN = 0.05
 FAULT_MAX_ERROR = 0.35   # [m]
 NO_HELIX_SATURATION = ('measured: no motor saturates in ch5_two_rotor_helix (largest command '
                        '0.905, M1 after its 40 % LoE), so clip flies exactly as thesis_qp '

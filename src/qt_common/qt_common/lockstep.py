@@ -202,8 +202,9 @@ def spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.01, stop
 class LockstepNode:
     """The input side every lockstep node shares; mix it into an rclpy Node before ``Node``.
 
-    The node sets ``self.sync`` (a :class:`LockstepSync`) and ``self.input_timeout`` [s],
-    routes its trigger topic to :meth:`on_trigger` and its other inputs to :meth:`on_input`,
+    The node sets ``self.sync`` (a :class:`LockstepSync`), declares ``input_timeout`` [s]
+    with :meth:`declare_input_timeout`, routes its trigger topic to :meth:`on_trigger` and its
+    other inputs to :meth:`on_input`,
     and implements ``on_step(stamp, trigger, inputs)``, called once per complete step in order.
     An input still missing after ``input_timeout`` wall seconds is logged and gone on without.
     """
