@@ -87,8 +87,14 @@ def test_killing_the_controller_in_flight_lands_the_vehicle(tmp_path, ros_node):
     last_nominal = stamps(messages['/control/nominal'])[-1]
     assert KILL_AT - 0.1 <= last_nominal <= KILL_AT + 0.5
     fallback = np.array([m.safe_fallback for m in commands])
-    assert not fallback[t_cmd <= last_nominal].any()
-    assert fallback[t_cmd > last_nominal].all()
+    # The descent answers every step after the last effort the allocator got, and only those.
+    # A process killed while it publishes can deliver its last message to one reader and not
+    # to the other (seen with a bare publisher and two subscribers), so the last effort the
+    # recorder got may be one step before or after it: the first descent step is 0, 1 or 2
+    # steps after the last recorded effort (1 when both got the same).
+    first_fallback = np.flatnonzero(fallback)[0]
+    assert fallback[first_fallback:].all()
+    assert round((t_cmd[first_fallback] - last_nominal) * CONTROL_RATE) in (0, 1, 2)
     assert 'controlled descent' in commands[-1].status
     assert values[-1].max() == 0.0  # landed: motors stopped
 

@@ -27,6 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from qt_common import qos
 from qt_common.lockstep import LOCKSTEP_BROKEN
+from qt_common.node_main import DUMP_SIGNAL
 from qt_msgs.msg import SimEvent, SimStatus
 from qt_bringup.bag_recover import recover
 from qt_bringup.scenario import NODES, node_parameters
@@ -35,6 +36,7 @@ from qt_bringup.summary import summarize
 RECORDER = ('qt_bringup', 'recorder')
 GRAPH_TIMEOUT = 60.0      # [s] wall time for every node to come up
 STOP_TIMEOUT = 10.0       # [s] wall time for a node to exit after SIGINT
+STACK_DUMP_WAIT = 1.0     # [s] for a node that did not stop to write its stacks to its log
 RECORDER_TIMEOUT = 60.0   # [s] wall time for the recorder to drain and close the bag
 MIN_REAL_TIME_FACTOR = 0.02  # a lockstep run slower than this is considered hung
 
@@ -93,11 +95,17 @@ class NodeProcess:
             self.process.send_signal(signal.SIGINT)
 
     def stop(self, timeout):
-        """SIGINT, then SIGKILL after ``timeout``; returns the exit status (None if killed)."""
+        """SIGINT, then SIGKILL after ``timeout``; returns the exit status (None if killed).
+
+        Before the kill the node is asked to write its threads' stacks into its log
+        (``qt_common.node_main.DUMP_SIGNAL``), so the log says where it hung.
+        """
         self.interrupt()
         try:
             self.process.wait(timeout)
         except subprocess.TimeoutExpired:
+            self.process.send_signal(DUMP_SIGNAL)
+            time.sleep(STACK_DUMP_WAIT)
             os.killpg(self.process.pid, signal.SIGKILL)
             self.process.wait()
             self.log.close()
@@ -307,7 +315,8 @@ class Run:
         for name, process in nodes.items():
             status = process.stop(STOP_TIMEOUT)
             if status is None:
-                self.problems.append(f'{name} did not stop within {STOP_TIMEOUT:g} s: killed')
+                self.problems.append(f'{name} did not stop within {STOP_TIMEOUT:g} s: killed; '
+                                     f'the end of its log (its stacks):\n{process.tail(40)}')
             elif status != 0 and name not in died_before:
                 self.problems.append(f'{name} exited with status {status} when stopped')
         recorder = self.processes.get('recorder')

@@ -1,4 +1,5 @@
 """The ``main()`` every node shares: start, spin lean, stop cleanly, never die silently."""
+import faulthandler
 import os
 import signal
 import sys
@@ -18,11 +19,17 @@ EXIT_FAILURE = 1
 FLUSH_TIMEOUT = 5.0  # [s] wall time a stopping node waits for its messages to be acknowledged
 
 
+DUMP_SIGNAL = signal.SIGUSR1  # makes a node write every thread's Python stack to its log
+
+
 class StopRequest:
     """Counts SIGINT/SIGTERM deliveries; the handlers only count, the loop polls ``count``.
 
     A handler that raised (KeyboardInterrupt) could interrupt a call into rclpy's C++ layer
     half way, which then failed with an unrelated RuntimeError and ended the node with status 1.
+    ``DUMP_SIGNAL`` writes the stacks of all threads to stderr (faulthandler, which works
+    while the main thread is blocked in native code): the bring-up sends it to a node that
+    does not stop, before it kills it.
     """
 
     def __init__(self):
@@ -30,6 +37,7 @@ class StopRequest:
         self.count = 0
         for number in (signal.SIGINT, signal.SIGTERM):
             signal.signal(number, self._handle)
+        faulthandler.register(DUMP_SIGNAL, all_threads=True)
 
     def _handle(self, number, frame):
         """Signal handler."""

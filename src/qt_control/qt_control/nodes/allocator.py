@@ -155,6 +155,7 @@ class Allocator(LockstepNode, Node):
             self.silences += 1
             silent = now - self.last_nominal
             self.get_logger().error(f'controller silent for {silent:.2f} s: controlled descent '
+                                    f'from the step after {self.last_answered / 1e9:.3f} s '
                                     f'({self.silences} time{"s" if self.silences > 1 else ""})')
             self.answer_pending()
 
