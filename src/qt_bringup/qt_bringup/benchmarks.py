@@ -2,12 +2,13 @@
 
 - ``hover_graph_rtf``: the real-time factor (simulated time / wall time, from the START
   sim/event to the plant's finished sim/status; process start-up excluded) of the hover graph
-  in lockstep, without the recorder and with it, and in the same invocation, interleaved, the
-  same number of steps through a chain of four ``relay`` processes that only pass the same
-  messages on with the same QoS in the same lean loop (``relay_floor_rtf``). graph / floor is
-  the share of the floor that is left once our own code (dynamics, laws, allocation, message
-  filling, recording) runs too. Each kind also reports the CPU time per step of each of its
-  processes, which other load on the machine disturbs less than the wall time.
+  in lockstep, without the recorder and with it, of the ``ch5_loe40_hover`` graph (observer in
+  the chain) recorded, and in the same invocation, interleaved, the same number of steps
+  through a chain of four ``relay`` processes that only pass the same messages on with the
+  same QoS: ``relay_floor_typed`` (typed messages in the loop as it was before the codecs, a
+  fixed yardstick) and ``relay_floor_raw`` (the nodes' codec path). Each kind also reports the
+  CPU time per step of each of its processes, which other load on the machine disturbs less
+  than the wall time.
 - ``dds_round_trip``: publish-to-receive round trip of a small message between this process
   and an ``echo`` relay process, measured on a kept rcl wait set, against the same loop between
   two nodes of one process.
@@ -79,14 +80,16 @@ def _summary_of(values, digits=3):
 
 class RelayChainRun(Run):
     """A :class:`Run` of four ``relay`` processes (plant, reference, controller, allocator)
-    doing ``steps`` lockstep steps, without the recorder: the floor of the real graph."""
+    doing ``steps`` lockstep steps, without the recorder: the floor of the real graph, on
+    ``message_path`` (see the relay node)."""
 
-    def __init__(self, steps, out_dir, control_rate=500.0):
+    def __init__(self, steps, out_dir, control_rate=500.0, message_path='codec'):
         scenario = {'name': 'relay_chain', 'seed': 0, 'duration': steps / control_rate,
                     'success': {}}
         super().__init__(scenario, out_dir, record=False)
         self.steps = steps
         self.control_rate = control_rate
+        self.message_path = message_path
 
     def start(self):
         log_dir = os.path.join(self.out_dir, 'logs')
@@ -95,7 +98,7 @@ class RelayChainRun(Run):
         os.makedirs(params_dir, exist_ok=True)
         env = dict(os.environ, PYTHONUNBUFFERED='1', ROS_LOG_DIR=os.path.join(log_dir, 'ros'))
         for role in CHAIN:
-            params = {'role': role}
+            params = {'role': role, 'message_path': self.message_path}
             if role == 'plant':
                 params.update(steps=self.steps, control_rate=self.control_rate)
             elif role == 'controller':
@@ -170,20 +173,27 @@ def _timed_flight(run, steps):
 
 
 def bench_hover_graph_rtf(repeats=3, duration=5.0):
-    """Real-time factor of the hover graph (without and with recorder) and of the relay floor.
+    """Real-time factor and CPU per step of the graphs (hover without and with the recorder,
+    ``ch5_loe40_hover`` recorded: the observer in the chain) and of the two relay floors.
 
-    The three kinds of run are interleaved within each repeat, so that a change of machine
-    load falls on all of them alike.
+    The kinds of run are interleaved within each repeat, so that a change of machine load
+    falls on all of them alike.
     """
-    scenario = load_scenario('hover')
-    control_rate = scenario['control_rate']
+    hover = load_scenario('hover')
+    loe40 = load_scenario('ch5_loe40_hover')
+    control_rate = hover['control_rate']
     steps = round(duration * control_rate)
     kinds = {
-        'relay_floor_rtf': lambda out: _MeasuredRelayChainRun(steps, out, control_rate),
-        'hover_graph_rtf': lambda out: _MeasuredRun(dict(scenario, duration=duration), out,
-                                                    record=False),
-        'hover_graph_recorded_rtf': lambda out: _MeasuredRun(dict(scenario, duration=duration),
-                                                             out, record=True),
+        'relay_floor_typed': lambda out: _MeasuredRelayChainRun(steps, out, control_rate,
+                                                                'typed'),
+        'relay_floor_raw': lambda out: _MeasuredRelayChainRun(steps, out, control_rate,
+                                                              'codec'),
+        'hover_graph': lambda out: _MeasuredRun(dict(hover, duration=duration), out,
+                                                record=False),
+        'hover_graph_recorded': lambda out: _MeasuredRun(dict(hover, duration=duration), out,
+                                                         record=True),
+        'loe40_graph_recorded': lambda out: _MeasuredRun(dict(loe40, duration=duration), out,
+                                                         record=True),
     }
     walls = {kind: [] for kind in kinds}
     cpus = {kind: [] for kind in kinds}
@@ -196,23 +206,28 @@ def bench_hover_graph_rtf(repeats=3, duration=5.0):
                 cpus[kind].append(run.flight_cpu)
             shutil.rmtree(out, ignore_errors=True)
     result = {
-        'unit': 'simulated s / wall s (real-time factor); steps_per_s = rtf * control_rate',
+        'unit': 'rtf: simulated s / wall s (real-time factor); steps_per_s = rtf * control_rate',
         'measured': 'wall time from the START sim/event sent to the finished sim/status '
                     'received by the bring-up; process start-up and shutdown excluded',
-        'scenario': scenario['name'],
+        'scenarios': {'hover_graph': hover['name'], 'loe40_graph_recorded': loe40['name']},
         'mode': 'lockstep',
+        'message_path': os.environ.get('QT_MESSAGE_PATH', 'codec'),
         'control_rate_hz': control_rate,
         'simulated_s_per_repeat': duration,
         'steps_per_repeat': steps,
         'repeats': repeats,
-        'floor': 'chain of 4 relay processes (plant, reference, controller, allocator), '
-                 'same topics, message types, QoS and lean loop, no recorder',
+        'floors': {
+            'relay_floor_typed': 'chain of 4 relay processes (plant, reference, controller, '
+                                 'allocator), same topics and QoS, typed messages, the loop as '
+                                 'it was before the codecs (qt_bringup/frozen_loop.py): fixed',
+            'relay_floor_raw': 'the same chain on the nodes\' path: codecs and spin_lean',
+        },
         'cpu_unit': 'µs of CPU (user + system, all threads) per step and process, START to '
                     'finished, /proc resolution 10 ms',
     }
     for kind, values in walls.items():
         rtf = [duration / wall for wall in values]
-        result[kind] = dict(_summary_of(rtf),
+        result[kind] = dict(rtf=_summary_of(rtf),
                             steps_per_s_median=round(statistics.median(rtf) * control_rate, 1))
         if cpus[kind]:
             per_step = {name: round(statistics.median(c[name] for c in cpus[kind]) / steps * 1e6)
@@ -220,10 +235,10 @@ def bench_hover_graph_rtf(repeats=3, duration=5.0):
             per_step['all_processes'] = round(statistics.median(
                 sum(c.values()) for c in cpus[kind]) / steps * 1e6)
             result[kind]['cpu_us_per_step_median'] = per_step
-    floor = result['relay_floor_rtf']['median']
-    result['graph_over_floor'] = round(result['hover_graph_rtf']['median'] / floor, 3)
-    result['graph_recorded_over_floor'] = round(
-        result['hover_graph_recorded_rtf']['median'] / floor, 3)
+    floor = result['relay_floor_typed']['rtf']['median']
+    result['over_relay_floor_typed'] = {
+        kind: round(result[kind]['rtf']['median'] / floor, 3) for kind in kinds
+        if kind != 'relay_floor_typed'}
     result['context'] = machine_context()
     return result
 

@@ -15,6 +15,7 @@ problems while the flight goes on to the scenario's duration.
 """
 import json
 import os
+import shutil
 import signal
 import subprocess
 import time
@@ -37,6 +38,7 @@ RECORDER = ('qt_bringup', 'recorder')
 GRAPH_TIMEOUT = 60.0      # [s] wall time for every node to come up
 STOP_TIMEOUT = 10.0       # [s] wall time for a node to exit after SIGINT
 STACK_DUMP_WAIT = 1.0     # [s] for a node that did not stop to write its stacks to its log
+GDB_TIMEOUT = 30.0        # [s] for gdb to write a hung node's native stacks
 RECORDER_TIMEOUT = 60.0   # [s] wall time for the recorder to drain and close the bag
 MIN_REAL_TIME_FACTOR = 0.02  # a lockstep run slower than this is considered hung
 
@@ -97,8 +99,9 @@ class NodeProcess:
     def stop(self, timeout):
         """SIGINT, then SIGKILL after ``timeout``; returns the exit status (None if killed).
 
-        Before the kill the node is asked to write its threads' stacks into its log
-        (``qt_common.node_main.DUMP_SIGNAL``), so the log says where it hung.
+        Before the kill the node is asked to write its threads' Python stacks into its log
+        (``qt_common.node_main.DUMP_SIGNAL``), and their native stacks are appended when gdb
+        is installed, so the log says where it hung.
         """
         self.interrupt()
         try:
@@ -106,12 +109,36 @@ class NodeProcess:
         except subprocess.TimeoutExpired:
             self.process.send_signal(DUMP_SIGNAL)
             time.sleep(STACK_DUMP_WAIT)
+            self.append_native_stacks()
             os.killpg(self.process.pid, signal.SIGKILL)
             self.process.wait()
             self.log.close()
             return None
         self.log.close()
         return self.process.returncode
+
+    def append_native_stacks(self):
+        """Append gdb's backtrace of every thread of the process to its log, if gdb exists."""
+        gdb = shutil.which('gdb')
+        if gdb is None:
+            return
+        self.log.write('--- native stacks (gdb):\n')
+        self.log.flush()
+        try:
+            subprocess.run([gdb, '-p', str(self.process.pid), '-batch', '-ex',
+                            'thread apply all bt'], stdout=self.log, stderr=subprocess.STDOUT,
+                           stdin=subprocess.DEVNULL, timeout=GDB_TIMEOUT, check=False)
+        except subprocess.TimeoutExpired:
+            self.log.write(f'gdb gave no stacks within {GDB_TIMEOUT:g} s\n')
+
+    def python_stacks(self):
+        """The Python stacks the node wrote on DUMP_SIGNAL (faulthandler's format), or ''."""
+        with open(self.log_path, encoding='utf-8', errors='replace') as stream:
+            text = stream.read()
+        starts = [i for i in (text.find('Current thread 0x'), text.find('Thread 0x')) if i >= 0]
+        if not starts:
+            return ''
+        return text[min(starts):].split('--- native stacks')[0]
 
     def tail(self, lines=15):
         with open(self.log_path, encoding='utf-8', errors='replace') as stream:
@@ -316,7 +343,9 @@ class Run:
             status = process.stop(STOP_TIMEOUT)
             if status is None:
                 self.problems.append(f'{name} did not stop within {STOP_TIMEOUT:g} s: killed; '
-                                     f'the end of its log (its stacks):\n{process.tail(40)}')
+                                     f'its native stacks are at the end of '
+                                     f'{process.log_path}; its Python stacks:\n'
+                                     f'{process.python_stacks()}')
             elif status != 0 and name not in died_before:
                 self.problems.append(f'{name} exited with status {status} when stopped')
         recorder = self.processes.get('recorder')

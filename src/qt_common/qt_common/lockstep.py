@@ -10,7 +10,6 @@ import collections
 import time
 
 from rclpy import _rclpy_pybind11 as _rclpy
-from rclpy.executors import SingleThreadedExecutor
 
 from qt_common.conventions import stamp_to_ns
 from qt_common.params import declare
@@ -113,26 +112,41 @@ class LockstepSync:
         return stamp, trigger, values
 
 
-class _Housekeeping:
-    """The node's other work (parameter services, timers, /clock, QoS events), checked cheaply.
+def _run_coroutine(coroutine):
+    """Run a coroutine that never suspends (an rclpy event handler's ``execute``)."""
+    try:
+        coroutine.send(None)
+    except StopIteration:
+        pass
 
-    A stock executor's ``spin_once`` rebuilds its wait set for every call (about 0.3 ms even
-    with nothing to do); so a small kept wait set is polled first, and the executor runs only
-    when one of those entities is ready, or every time when the node has QoS event handlers
-    (waitables, e.g. a liveliness callback), which that wait set cannot hold.
+
+class _Housekeeping:
+    """The node's other entities, served without an executor: the /clock subscription of the
+    time source, timers, services (parameters) and waitables (QoS event handlers such as the
+    allocator's liveliness callback, and rclpy's default incompatible-QoS warnings).
+
+    They live in their own kept wait set, polled without waiting every housekeeping period;
+    what is ready is served as rclpy's executor would serve it. (The stock executor rebuilt a
+    wait set of every entity of the node for each call: a quarter of a node's CPU.)
     """
 
-    def __init__(self, node, executor):
-        self.executor = executor
+    def __init__(self, node):
         self.clock = [s for s in node.subscriptions if s.topic_name == '/clock']
         self.timers, self.services = list(node.timers), list(node.services)
-        self.has_waitables = bool(list(node.waitables))
+        self.waitables = list(node.waitables)
+        events = 0
+        for waitable in self.waitables:
+            count = waitable.get_num_entities()
+            if (count.num_subscriptions or count.num_guard_conditions or count.num_timers
+                    or count.num_clients or count.num_services):
+                raise TypeError(f'spin_lean serves waitables made of events only, not '
+                                f'{type(waitable).__name__}')
+            events += count.num_events
         self.wait_set = _rclpy.WaitSet(len(self.clock), 0, len(self.timers), 0,
-                                       len(self.services), 0, node.context.handle)
+                                       len(self.services), events, node.context.handle)
 
-    def ready(self):
-        if self.has_waitables:
-            return True
+    def run(self):
+        """Serve every entity that is ready now."""
         wait_set = self.wait_set
         wait_set.clear_entities()
         for sub in self.clock:
@@ -141,33 +155,45 @@ class _Housekeeping:
             wait_set.add_timer(timer.handle)
         for service in self.services:
             wait_set.add_service(service.handle)
+        for waitable in self.waitables:
+            waitable.add_to_wait_set(wait_set)
         wait_set.wait(0)
-        return any(wait_set.get_ready_entities(kind)
-                   for kind in ('subscription', 'timer', 'service'))
-
-    def run(self, limit=8):
-        """Serve what is ready, at most ``limit`` callbacks."""
-        for _ in range(limit):
-            if not self.ready():
-                return
-            self.executor.spin_once(timeout_sec=0)
+        ready = wait_set.get_ready_entities('subscription')
+        for sub in self.clock:
+            if sub.handle.pointer in ready:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is not None:
+                    sub.callback(taken[0])
+        ready = wait_set.get_ready_entities('timer')
+        for timer in self.timers:
+            if timer.handle.pointer in ready:
+                timer.handle.call_timer()
+                timer.callback()
+        ready = wait_set.get_ready_entities('service')
+        for service in self.services:
+            if service.handle.pointer in ready:
+                request, header = service.handle.service_take_request(service.srv_type.Request)
+                if header is not None:
+                    response = service.callback(request, service.srv_type.Response())
+                    service.send_response(response, header)
+        for waitable in self.waitables:
+            if waitable.is_ready(wait_set):
+                _run_coroutine(waitable.execute(waitable.take_data()))
 
 
 def spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.01, stop=None):
     """Spin ``node`` with one kept wait set over its topic subscriptions.
 
-    The stock executor rebuilds its wait set for every callback (about 0.5 ms of CPU per
-    message on our machines); here the subscriptions are waited on directly and every ready
-    message is taken and handed to the subscription's callback. Everything else (parameter
-    services, timers, the /clock subscription of the time source) is checked every
-    ``housekeeping_period`` [s] and served by a stock executor when ready. ``idle()``, if
-    given, runs after each wake-up, for wall-clock timeouts. It returns when the context is
-    shut down or ``stop.count`` (a ``node_main.StopRequest``) is non-zero.
+    The topic subscriptions are waited on directly and every ready message is taken (raw
+    bytes for a raw subscription) and handed to the subscription's callback. Everything else
+    (parameter services, timers, the /clock subscription of the time source, QoS event
+    handlers) is polled every ``housekeeping_period`` [s] and served directly
+    (:class:`_Housekeeping`). ``idle()``, if given, runs after each wake-up, for wall-clock
+    timeouts. It returns when the context is shut down or ``stop.count`` (a
+    ``node_main.StopRequest``) is non-zero.
     """
     context = node.context
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    housekeeping = _Housekeeping(node, executor)
+    housekeeping = _Housekeeping(node)
     subscriptions = [s for s in node.subscriptions if s.topic_name != '/clock']
     wait_set = _rclpy.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, context.handle)
     timeout_ns = int(wait_timeout * 1e9)
@@ -195,8 +221,6 @@ def spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.01, stop
         # Release the kept wait sets before the node's subscriptions are destroyed.
         wait_set.destroy_when_not_in_use()
         housekeeping.wait_set.destroy_when_not_in_use()
-        executor.remove_node(node)
-        executor.shutdown()
 
 
 class LockstepNode:

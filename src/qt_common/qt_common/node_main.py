@@ -35,6 +35,7 @@ class StopRequest:
     def __init__(self):
         """Install the handlers."""
         self.count = 0
+        self.first_at = None  # monotonic time [s] of the first signal
         for number in (signal.SIGINT, signal.SIGTERM):
             signal.signal(number, self._handle)
         faulthandler.register(DUMP_SIGNAL, all_threads=True)
@@ -42,6 +43,12 @@ class StopRequest:
     def _handle(self, number, frame):
         """Signal handler."""
         self.count += 1
+        if self.first_at is None:
+            self.first_at = time.monotonic()
+
+    def since(self):
+        """Seconds since the first signal (0 before it)."""
+        return 0.0 if self.first_at is None else time.monotonic() - self.first_at
 
 
 def flush_publishers(node, timeout=FLUSH_TIMEOUT):
@@ -64,8 +71,8 @@ def flush_publishers(node, timeout=FLUSH_TIMEOUT):
 
 
 def run_node(node_class, args=None):
-    """Create ``node_class()``, spin it with :func:`spin_lean` until SIGINT or SIGTERM, return a
-    status.
+    """Create ``node_class()``, spin it with :func:`spin_lean` (or the node's ``spin_loop``,
+    a function of the same signature) until SIGINT or SIGTERM, return a status.
 
     On the signal the node stops computing, waits for its published messages to be delivered
     (:func:`flush_publishers`), and is destroyed. A refused parameter exits with status 2 and a
@@ -80,8 +87,9 @@ def run_node(node_class, args=None):
     status = 0
     try:
         node = node_class()
-        spin_lean(node, idle=getattr(node, 'on_idle', None),
-                  wait_timeout=getattr(node, 'wait_timeout', 0.01), stop=stop)
+        spin = getattr(node, 'spin_loop', spin_lean)
+        spin(node, idle=getattr(node, 'on_idle', None),
+             wait_timeout=getattr(node, 'wait_timeout', 0.01), stop=stop)
     except ParameterError as error:
         print(f'[FATAL] {error}', file=sys.stderr, flush=True)
         status = EXIT_BAD_PARAMETER
@@ -94,11 +102,17 @@ def run_node(node_class, args=None):
         print(f'[FATAL] {node_class.__name__} failed:\n{message}', file=sys.stderr, flush=True)
         status = EXIT_FAILURE
     finally:
+        phases = [f'loop left {stop.since():.3f} s']
         if node is not None:
             if rclpy.ok():
                 flush_publishers(node)
+                phases.append(f'messages acknowledged {stop.since():.3f} s')
             node.destroy_node()
+            phases.append(f'node destroyed {stop.since():.3f} s')
         rclpy.try_shutdown()
+        if stop.count:
+            print(f'stopped: {", ".join(phases)} after the signal', file=sys.stderr,
+                  flush=True)
     return status
 
 

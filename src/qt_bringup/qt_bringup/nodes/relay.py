@@ -1,9 +1,14 @@
 """The ``relay`` node: passes messages on and does nothing else, for the benchmarks' floor.
 
-It runs in the same lean loop (:func:`qt_common.node_main.main_for`, hence
-:func:`qt_common.lockstep.spin_lean`), with the same message types, topics and QoS as the real
-node whose ``role`` it plays, so that a chain of relays costs what the graph would cost if our
-nodes computed nothing: "graph / floor" is the price of our own code.
+It runs with the same message types, topics and QoS as the real node whose ``role`` it
+plays, so that a chain of relays costs what the graph would cost if our nodes computed
+nothing: "graph / floor" is the price of our own code. ``message_path``:
+
+- ``codec``: the nodes' path, light messages through the CDR codecs of
+  :mod:`qt_common.wire`, in :func:`qt_common.lockstep.spin_lean`;
+- ``typed``: rclpy's typed messages in the loop as it was before the codecs
+  (:func:`qt_bringup.frozen_loop.frozen_spin_lean`), a yardstick that later changes of the
+  nodes' path do not move.
 
 Roles:
 
@@ -22,11 +27,12 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from qt_common import qos
+from qt_common import qos, wire
 from qt_common.conventions import BODY_FRAME, WORLD_FRAME, ns_to_stamp
 from qt_common.lockstep import LockstepSync, StampedInput, step_period_ns
 from qt_common.node_main import main_for
 from qt_common.params import declare
+from qt_bringup.frozen_loop import frozen_spin_lean
 from qt_msgs.msg import ControlEffort, MotorCommand, SimEvent, SimStatus, TrajectorySetpoint
 
 ROLES = ('plant', 'reference', 'controller', 'allocator', 'echo')
@@ -39,8 +45,19 @@ class Relay(Node):
         super().__init__('relay')
         self.role = declare(self, 'role', 'plant', 'which node of the graph this relay stands for',
                             choices=ROLES)
+        self.path = declare(self, 'message_path', 'codec', 'codec: light messages in the '
+                            "nodes' loop; typed: typed messages in the frozen loop",
+                            choices=wire.MESSAGE_PATHS)
+        if self.path == 'typed':
+            self.spin_loop = frozen_spin_lean
         getattr(self, f'_setup_{self.role}')()
         self.get_logger().info(f'relay as {self.role}')
+
+    def publisher_of(self, msg_class, topic, profile):
+        return wire.Publisher(self, msg_class, topic, profile, path=self.path)
+
+    def subscribe(self, msg_class, topic, callback, profile):
+        wire.create_subscription(self, msg_class, topic, callback, profile, path=self.path)
 
     # -- plant -------------------------------------------------------------------------
 
@@ -57,12 +74,12 @@ class Relay(Node):
         self.step = 0
         self.running = False
         self.finished = False
-        self.odom_msg = Odometry()
+        self.odom_pub = self.publisher_of(Odometry, 'odom', qos.LOCKSTEP)
+        self.odom_msg = self.odom_pub.new()
         self.odom_msg.header.frame_id = WORLD_FRAME
         self.odom_msg.child_frame_id = BODY_FRAME
-        self.odom_pub = self.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
-        self.status_pub = self.create_publisher(SimStatus, 'sim/status', qos.LATCHED)
-        self.create_subscription(MotorCommand, 'motors/command', self.on_command, qos.LOCKSTEP)
+        self.status_pub = self.publisher_of(SimStatus, 'sim/status', qos.LATCHED)
+        self.subscribe(MotorCommand, 'motors/command', self.on_command, qos.LOCKSTEP)
         self.create_subscription(SimEvent, 'sim/events', self.on_event, qos.LATCHED)
         if autostart:
             self.start()
@@ -100,7 +117,7 @@ class Relay(Node):
         self.odom_pub.publish(self.odom_msg)
 
     def publish_status(self):
-        msg = SimStatus()
+        msg = self.status_pub.new()
         ns_to_stamp(self.step * self.step_ns, msg.header.stamp)
         msg.header.frame_id = WORLD_FRAME
         msg.step = self.step
@@ -111,11 +128,11 @@ class Relay(Node):
     # -- reference ---------------------------------------------------------------------
 
     def _setup_reference(self):
-        self.publisher = self.create_publisher(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
-        self.create_subscription(Odometry, 'odom', self.on_odom_reference, qos.LOCKSTEP)
+        self.publisher = self.publisher_of(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+        self.subscribe(Odometry, 'odom', self.on_odom_reference, qos.LOCKSTEP)
 
     def on_odom_reference(self, odom):
-        msg = TrajectorySetpoint()
+        msg = self.publisher.new()
         msg.header.stamp = odom.header.stamp
         msg.header.frame_id = WORLD_FRAME
         self.publisher.publish(msg)
@@ -125,10 +142,9 @@ class Relay(Node):
     def _setup_controller(self):
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         self.sync = LockstepSync(step_period_ns(control_rate), {'reference': StampedInput(1)})
-        self.publisher = self.create_publisher(ControlEffort, 'control/nominal', qos.LIVELY)
-        self.create_subscription(Odometry, 'odom', self.on_odom_controller, qos.LOCKSTEP)
-        self.create_subscription(TrajectorySetpoint, 'reference', self.on_reference,
-                                 qos.LOCKSTEP)
+        self.publisher = self.publisher_of(ControlEffort, 'control/nominal', qos.LIVELY)
+        self.subscribe(Odometry, 'odom', self.on_odom_controller, qos.LOCKSTEP)
+        self.subscribe(TrajectorySetpoint, 'reference', self.on_reference, qos.LOCKSTEP)
 
     def on_odom_controller(self, msg):
         self.sync.push_trigger(msg)
@@ -141,7 +157,7 @@ class Relay(Node):
     def pass_on(self):
         item = self.sync.next_step()
         while item is not None:
-            msg = ControlEffort()
+            msg = self.publisher.new()
             ns_to_stamp(item[0], msg.header.stamp)
             msg.header.frame_id = BODY_FRAME
             msg.valid = True
@@ -151,11 +167,11 @@ class Relay(Node):
     # -- allocator ---------------------------------------------------------------------
 
     def _setup_allocator(self):
-        self.publisher = self.create_publisher(MotorCommand, 'motors/command', qos.LOCKSTEP)
-        self.create_subscription(ControlEffort, 'control/nominal', self.on_effort, qos.LIVELY)
+        self.publisher = self.publisher_of(MotorCommand, 'motors/command', qos.LOCKSTEP)
+        self.subscribe(ControlEffort, 'control/nominal', self.on_effort, qos.LIVELY)
 
     def on_effort(self, effort):
-        msg = MotorCommand()
+        msg = self.publisher.new()
         msg.header = effort.header
         self.publisher.publish(msg)
 

@@ -27,7 +27,7 @@ import time
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
-from qt_common import qos
+from qt_common import qos, wire
 from qt_common.conventions import MOTOR_COUNT
 from qt_common.node_main import main_for
 from qt_common.params import declare
@@ -90,15 +90,15 @@ class Allocator(LockstepNode, Node):
         self.landed = False
         self.controller_lost = False      # the middleware reported the controller's publisher lost
         self.silences = 0
-        self.publisher = self.create_publisher(MotorCommand, 'motors/command', qos.LOCKSTEP)
-        self.create_subscription(
-            ControlEffort, 'control/nominal', self.on_trigger, qos.LIVELY,
+        self.publisher = wire.Publisher(self, MotorCommand, 'motors/command', qos.LOCKSTEP)
+        wire.create_subscription(
+            self, ControlEffort, 'control/nominal', self.on_trigger, qos.LIVELY,
             event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
-        self.create_subscription(Odometry, 'odom', self.on_odom, qos.LOCKSTEP)
+        wire.create_subscription(self, Odometry, 'odom', self.on_odom, qos.LOCKSTEP)
         if self.use_observer:
-            self.create_subscription(ControlEffort, 'control/compensation',
+            wire.create_subscription(self, ControlEffort, 'control/compensation',
                                      lambda m: self.on_input('compensation', m), qos.LOCKSTEP)
-            self.create_subscription(SupervisorState, 'supervisor/state',
+            wire.create_subscription(self, SupervisorState, 'supervisor/state',
                                      lambda m: self.on_input('supervisor', m), qos.LOCKSTEP)
         self.get_logger().info(f'mode {self.mode} for {vehicle.name}'
                                f'{", with the observer" if self.use_observer else ""}')
@@ -166,7 +166,7 @@ class Allocator(LockstepNode, Node):
 
     def descent_command_for(self, odom):
         """The motors/command of the controlled descent for the state ``odom``."""
-        msg = MotorCommand()
+        msg = self.publisher.new()
         msg.header.stamp = odom.header.stamp
         msg.header.frame_id = 'base_link'
         msg.mode = self.mode
@@ -223,7 +223,7 @@ class Allocator(LockstepNode, Node):
                 extra = (compensation.thrust, compensation.torque.x, compensation.torque.y,
                          compensation.torque.z)
                 wrench = [a + b for a, b in zip(wrench, extra)]
-        msg = MotorCommand()
+        msg = self.publisher.new()
         msg.header = nominal.header
         msg.mode = self.mode
         msg.scale = [1.0] * MOTOR_COUNT

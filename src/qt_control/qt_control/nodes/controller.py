@@ -32,7 +32,7 @@ import math
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from qt_common import qos
+from qt_common import qos, wire
 from qt_common.conventions import euler_from_quaternion, ns_to_stamp, quaternion_to_ros
 from qt_common.conventions import stamp_to_ns
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
@@ -169,15 +169,15 @@ class Controller(LockstepNode, Node):
         self.sync = LockstepSync(step_period_ns(control_rate), inputs, lockstep)
         self.last_output = ControlOutput(0.0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
         self.invalid_steps = 0
-        self.publisher = self.create_publisher(ControlEffort, 'control/nominal', qos.LIVELY)
-        self.create_subscription(Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
-        self.create_subscription(TrajectorySetpoint, 'reference',
+        self.publisher = wire.Publisher(self, ControlEffort, 'control/nominal', qos.LIVELY)
+        wire.create_subscription(self, Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
+        wire.create_subscription(self, TrajectorySetpoint, 'reference',
                                  lambda m: self.on_input('reference', m), qos.LOCKSTEP)
         if self.use_supervisor:
-            self.create_subscription(SupervisorState, 'supervisor/state',
+            wire.create_subscription(self, SupervisorState, 'supervisor/state',
                                      lambda m: self.on_input('supervisor', m), qos.LOCKSTEP)
         if self.uses_track:
-            self.create_subscription(TargetTrack, 'target/track',
+            wire.create_subscription(self, TargetTrack, 'target/track',
                                      lambda m: self.on_input('track', m), qos.LOCKSTEP)
         self.get_logger().info(f'law {law_name} for {vehicle.name} (yaw-rate mode: '
                                f'{self.emergency_law.name}), '
@@ -222,7 +222,7 @@ class Controller(LockstepNode, Node):
                                     throttle_duration_sec=1.0)
         else:
             self.last_output = output
-        msg = ControlEffort()
+        msg = self.publisher.new()
         ns_to_stamp(stamp, msg.header.stamp)
         msg.header.frame_id = 'base_link'
         msg.law = law.name

@@ -58,7 +58,7 @@ import math
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from qt_common import qos
+from qt_common import qos, wire
 from qt_common.conventions import MOTOR_COUNT, euler_from_quaternion, ns_to_stamp
 from qt_common.conventions import quaternion_from_ros
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
@@ -207,19 +207,18 @@ class Observer(LockstepNode, Node):
         self.fault = self.faults.estimate
         self.invalid_steps = 0
         self.started = False  # the UDE has seen its first state
-        self.comp_pub = self.create_publisher(ControlEffort, 'control/compensation',
-                                              qos.LOCKSTEP)
-        self.dist_pub = self.create_publisher(DisturbanceEstimate, 'observer/disturbance',
-                                              qos.LOCKSTEP)
-        self.fault_pub = self.create_publisher(RotorFaultEstimate, 'observer/rotor_faults',
-                                               qos.LOCKSTEP)
-        self.state_pub = self.create_publisher(SupervisorState, 'supervisor/state', qos.LOCKSTEP)
-        self.create_subscription(Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
-        self.create_subscription(MotorCommand, 'motors/command',
+        self.comp_pub = wire.Publisher(self, ControlEffort, 'control/compensation', qos.LOCKSTEP)
+        self.dist_pub = wire.Publisher(self, DisturbanceEstimate, 'observer/disturbance',
+                                       qos.LOCKSTEP)
+        self.fault_pub = wire.Publisher(self, RotorFaultEstimate, 'observer/rotor_faults',
+                                        qos.LOCKSTEP)
+        self.state_pub = wire.Publisher(self, SupervisorState, 'supervisor/state', qos.LOCKSTEP)
+        wire.create_subscription(self, Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
+        wire.create_subscription(self, MotorCommand, 'motors/command',
                                  lambda m: self.on_input('command', m), qos.LOCKSTEP)
-        self.create_subscription(ControlEffort, 'control/nominal',
+        wire.create_subscription(self, ControlEffort, 'control/nominal',
                                  lambda m: self.on_input('nominal', m), qos.LOCKSTEP)
-        self.create_subscription(TrajectorySetpoint, 'reference',
+        wire.create_subscription(self, TrajectorySetpoint, 'reference',
                                  lambda m: self.on_input('reference', m), qos.LOCKSTEP)
         self.get_logger().info(f'UDE + rotor faults + supervisor for {vehicle.name}, '
                                f'epsilon_m {self.supervisor.loe_threshold:.2f}, '
@@ -318,7 +317,7 @@ class Observer(LockstepNode, Node):
     def publish(self, stamp, feedback, offset, problem, enabled):
         decision = self.decision
         allowed = bool(enabled and decision is not None and decision.compensation_enabled)
-        comp = ControlEffort()
+        comp = self.comp_pub.new()
         ns_to_stamp(stamp, comp.header.stamp)
         comp.header.frame_id = 'base_link'
         comp.law = 'ude'
@@ -336,7 +335,7 @@ class Observer(LockstepNode, Node):
         self.comp_pub.publish(comp)
 
         est = self.ude.estimate
-        dist = DisturbanceEstimate()
+        dist = self.dist_pub.new()
         ns_to_stamp(stamp, dist.header.stamp)
         dist.header.frame_id = 'map'
         d = [v if math.isfinite(v) else 0.0 for v in est.disturbance]
@@ -346,7 +345,7 @@ class Observer(LockstepNode, Node):
         self.dist_pub.publish(dist)
 
         mode = decision.mode if decision is not None else SupervisorState.MODE_SAFE
-        fault = RotorFaultEstimate()
+        fault = self.fault_pub.new()
         ns_to_stamp(stamp, fault.header.stamp)
         fault.header.frame_id = 'base_link'
         fault.fault_signal = [float(x) for x in self.fault.fault_signal]
@@ -356,7 +355,7 @@ class Observer(LockstepNode, Node):
         fault.mode = int(mode)
         self.fault_pub.publish(fault)
 
-        sup = SupervisorState()
+        sup = self.state_pub.new()
         ns_to_stamp(stamp, sup.header.stamp)
         sup.mode = int(mode)
         sup.compensation_enabled = allowed

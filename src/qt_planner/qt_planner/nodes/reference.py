@@ -9,7 +9,7 @@ import yaml
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from qt_common import qos
+from qt_common import qos, wire
 from qt_common.conventions import WORLD_FRAME, stamp_to_ns
 from qt_common.lockstep import step_period_ns
 from qt_common.node_main import main_for
@@ -44,8 +44,8 @@ class ReferencePublisher(Node):
                               'publish every this many control steps', 'steps', 1, 10000)
         self.step_ns = step_period_ns(control_rate)
         self.last_stamp = None
-        self.publisher = self.create_publisher(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
-        self.create_subscription(Odometry, 'odom', self.on_odom, qos.LOCKSTEP)
+        self.publisher = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+        wire.create_subscription(self, Odometry, 'odom', self.on_odom, qos.LOCKSTEP)
 
     def on_odom(self, odom):
         stamp = stamp_to_ns(odom.header.stamp)
@@ -63,7 +63,7 @@ class ReferencePublisher(Node):
 
     def setpoint(self, stamp, t):
         point = self.point(t)
-        msg = TrajectorySetpoint()
+        msg = self.publisher.new()
         msg.header.stamp = stamp
         msg.header.frame_id = WORLD_FRAME
         msg.position.x, msg.position.y, msg.position.z = point.position

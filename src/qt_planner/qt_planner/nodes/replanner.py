@@ -30,7 +30,7 @@ import numpy as np
 from rclpy.node import Node
 import yaml
 
-from qt_common import qos
+from qt_common import qos, wire
 from qt_common.conventions import WORLD_FRAME, ns_to_stamp, quaternion_from_euler
 from qt_common.conventions import quaternion_to_ros
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
@@ -131,13 +131,13 @@ class Replanner(LockstepNode, Node):
         self.last_stamp = None
         self.plan = None
         self.failed_steps = 0
-        self.publisher = self.create_publisher(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+        self.publisher = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LOCKSTEP)
         self.plan_pub = self.create_publisher(Path, 'plan', qos.LATCHED)
-        self.create_subscription(Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
+        wire.create_subscription(self, Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
         # best effort: matches any publisher (a tool's volatile one, a latched one)
         self.create_subscription(PoseStamped, 'goal', self.on_goal, qos.SENSOR)
         if self.follow_target:
-            self.create_subscription(Odometry, 'target/odom',
+            wire.create_subscription(self, Odometry, 'target/odom',
                                      lambda m: self.on_input('target', m), qos.LOCKSTEP)
         self.get_logger().info(
             f'MPC preset {preset}{" constrained" if constrained else ""}, replanning every '
@@ -225,7 +225,7 @@ class Replanner(LockstepNode, Node):
         times = plan.times
         position = [float(np.interp(t, times, plan.positions[:, i])) for i in range(3)]
         velocity = [float(np.interp(t, times, plan.velocities[:, i])) for i in range(3)]
-        msg = TrajectorySetpoint()
+        msg = self.publisher.new()
         ns_to_stamp(stamp, msg.header.stamp)
         msg.header.frame_id = WORLD_FRAME
         msg.position.x, msg.position.y, msg.position.z = position

@@ -16,7 +16,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, Imu
 
-from qt_common import qos
+from qt_common import qos, wire
 from qt_common.conventions import BODY_FRAME, MOTOR_COUNT, ns_to_stamp, quaternion_to_ros
 from qt_common.lockstep import LOCKSTEP_TIMEOUT, step_period_ns
 from qt_common.node_main import main_for
@@ -125,23 +125,24 @@ class Plant(Node):
         self.rejected_events = 0
         self.crash_logged = False
 
-        self.odom_pub = self.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
+        self.odom_pub = wire.Publisher(self, Odometry, 'odom', qos.LOCKSTEP)
         if self.sensors.mocap is not None:
-            self.truth_pub = self.create_publisher(Odometry, 'sim/ground_truth', qos.LOCKSTEP)
-            self.truth_msg = Odometry()
-        self.imu_pub = self.create_publisher(Imu, 'imu', qos.LOCKSTEP)
-        self.status_pub = self.create_publisher(SimStatus, 'sim/status', qos.LATCHED)
-        self.clock_pub = self.create_publisher(Clock, '/clock', qos.CLOCK)
+            self.truth_pub = wire.Publisher(self, Odometry, 'sim/ground_truth', qos.LOCKSTEP)
+            self.truth_msg = self.truth_pub.new()
+        self.imu_pub = wire.Publisher(self, Imu, 'imu', qos.LOCKSTEP)
+        self.status_pub = wire.Publisher(self, SimStatus, 'sim/status', qos.LATCHED)
+        self.clock_pub = wire.Publisher(self, Clock, '/clock', qos.CLOCK)
         if self.target is not None:
-            self.target_pub = self.create_publisher(Odometry, 'target/odom', qos.LOCKSTEP)
+            self.target_pub = wire.Publisher(self, Odometry, 'target/odom', qos.LOCKSTEP)
         if self.camera is not None:
             image_qos = qos.LOCKSTEP if self.lockstep else qos.SENSOR
             self.image_pub = self.create_publisher(Image, 'camera/image_raw', image_qos)
             self.info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', image_qos)
             self.camera_info = camera_info_message(self.camera.camera)
-        self.create_subscription(MotorCommand, 'motors/command', self.on_command, qos.LOCKSTEP)
+        wire.create_subscription(self, MotorCommand, 'motors/command', self.on_command,
+                                 qos.LOCKSTEP)
         self.create_subscription(SimEvent, 'sim/events', self.on_event, qos.LATCHED)
-        self.odom_msg, self.imu_msg = Odometry(), Imu()
+        self.odom_msg, self.imu_msg = self.odom_pub.new(), self.imu_pub.new()
         self.imu_msg.header.frame_id = BODY_FRAME
         self.wait_timeout = 0.01 if self.lockstep else 0.0005
         self.get_logger().info(
@@ -207,7 +208,7 @@ class Plant(Node):
             if self.camera is not None and self.step % self.steps_per_frame == 0:
                 self.publish_frame(stamp)
         if self.step % self.steps_per_clock == 0 or self.finished or self.step == 0:
-            clock = Clock()
+            clock = self.clock_pub.new()
             ns_to_stamp(stamp, clock.clock)
             self.clock_pub.publish(clock)
             self.status_pub.publish(self.status(stamp))
@@ -253,7 +254,7 @@ class Plant(Node):
         target = self.target.state(stamp / 1e9)
         state = VehicleState(stamp, target.position, target.velocity, target.orientation,
                              (0.0, 0.0, target.yaw_rate))
-        return fill_odometry(Odometry(), state, child_frame='target')
+        return fill_odometry(self.target_pub.new(), state, child_frame='target')
 
     def fill_imu(self, stamp):
         msg = self.imu_msg
@@ -268,7 +269,7 @@ class Plant(Node):
         return msg
 
     def status(self, stamp):
-        msg = SimStatus()
+        msg = self.status_pub.new()
         ns_to_stamp(stamp, msg.header.stamp)
         msg.header.frame_id = 'map'
         msg.step = self.step

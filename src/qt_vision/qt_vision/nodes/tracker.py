@@ -32,7 +32,7 @@ import math
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 
-from qt_common import qos
+from qt_common import qos, wire
 from qt_common.conventions import stamp_to_ns
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare
@@ -102,9 +102,9 @@ def finite(value):
     return value if math.isfinite(value) else 0.0
 
 
-def track_message(header, fields):
-    """TargetTrack with ``header`` and :meth:`Track.message_fields`, NaN replaced (docstring)."""
-    msg = TargetTrack()
+def fill_track_message(msg, header, fields):
+    """Fill a TargetTrack ``msg`` with ``header`` and :meth:`Track.message_fields`, NaN
+    replaced (module docstring); return it."""
     msg.header = header
     msg.detected = fields['detected']
     msg.feature_count = fields['feature_count']
@@ -134,7 +134,7 @@ class Tracker(Node):
         self.frames = self.bad_frames = self.detected_frames = 0
         self.was_detected = False
         image_qos = qos.LOCKSTEP if lockstep else qos.SENSOR
-        self.publisher = self.create_publisher(TargetTrack, 'target/track', qos.LOCKSTEP)
+        self.publisher = wire.Publisher(self, TargetTrack, 'target/track', qos.LOCKSTEP)
         self.create_subscription(Image, 'camera/image_raw', self.on_image, image_qos)
         self.create_subscription(CameraInfo, 'camera/camera_info', self.on_camera_info,
                                  image_qos)
@@ -177,7 +177,7 @@ class Tracker(Node):
             self.get_logger().info(f'target {what} at {stamp_s:.3f} s',
                                    throttle_duration_sec=1.0)
             self.was_detected = track.detected
-        return track_message(msg.header, track.message_fields())
+        return fill_track_message(self.publisher.new(), msg.header, track.message_fields())
 
 
 main = main_for(Tracker)
