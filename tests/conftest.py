@@ -4,8 +4,12 @@ import shutil
 
 import pytest
 
-# Each test run talks on its own DDS domain, so that runs never cross-talk.
-os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+from qt_bringup.domains import DomainClaim
+
+# Each test run talks on a ROS domain it claims (held until the test process ends), so that
+# it never cross-talks with another test run or a `qt run`; the runs it starts use it too.
+SUITE_DOMAIN = DomainClaim()
+os.environ['ROS_DOMAIN_ID'] = str(SUITE_DOMAIN.id)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -65,30 +65,32 @@ def test_hover_error_under_5_cm_after_5_s(hover):
     assert error[t >= 5.0].max() < 0.05
 
 
-def busy_loops(count):
-    return [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(count)]
-
-
-def test_same_seed_gives_identical_messages_under_load(tmp_path):
-    """Given two runs of the same scenario and seed, each while a busy loop loads every core,
-    then the recorded lockstep messages are byte-identical."""
-    payloads = []
-    for n in range(2):
-        load = busy_loops(os.cpu_count() or 2)
-        try:
-            result = qt_run('hover', '--out', str(tmp_path / f'run{n}'),
-                            '--set', 'plant.duration=3')
-        finally:
-            for process in load:
-                process.kill()
-                process.wait()
-        # 3 s is too short for the hover criterion (after 5 s): only the messages count here.
-        summary = json.loads((tmp_path / f'run{n}' / 'summary.json').read_text())
-        assert summary['problems'] == [] and summary['crashed'] is False, result.stderr[-3000:]
-        payloads.append(read_raw(tmp_path / f'run{n}' / 'bag', LOCKSTEP_TOPICS))
-    for topic in LOCKSTEP_TOPICS:
-        assert len(payloads[0][topic]) == 1500
-        assert payloads[0][topic] == payloads[1][topic], topic
+def test_two_runs_at_once_give_the_bytes_of_a_solo_run(hover, tmp_path):
+    """Given the module's solo hover run, when two `qt run hover` start at once without a
+    ROS_DOMAIN_ID (each claims a domain of its own), one on the typed message path and one on
+    the codecs, loading the two cores with twelve processes, then both pass and every lockstep
+    topic each recorded is byte-identical to the solo run's: no cross-talk, no dependence on
+    load, and the codecs give rclpy's bytes."""
+    solo, _ = hover
+    env = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
+    runs = {}
+    for path in ('typed', 'codec'):
+        out = tmp_path / path
+        runs[path] = (out, subprocess.Popen(
+            [sys.executable, '-m', 'qt_bringup.cli', 'run', 'hover', '--out', str(out)],
+            cwd=ROOT, env=dict(env, QT_MESSAGE_PATH=path), stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True))
+    expected = read_raw(solo / 'bag', LOCKSTEP_TOPICS)
+    domains = set()
+    for path, (out, process) in runs.items():
+        _, stderr = process.communicate(timeout=900)
+        assert process.returncode == 0, (path, stderr[-3000:])
+        summary = json.loads((out / 'summary.json').read_text())
+        domains.add(summary['ros_domain_id'])
+        recorded = read_raw(out / 'bag', LOCKSTEP_TOPICS)
+        for topic in LOCKSTEP_TOPICS:
+            assert recorded[topic] == expected[topic], (path, topic)
+    assert len(domains) == 2 and int(os.environ['ROS_DOMAIN_ID']) not in domains
 
 
 def processes_mentioning(text):

@@ -18,6 +18,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Int64
 
 from qt_bringup.bag_recover import recover
+from qt_bringup.domains import DomainClaim
 
 COUNT = 3000
 BATCH = 100
@@ -171,14 +172,15 @@ def test_alone_it_records_nothing_of_its_own(tmp_path):
     """Given a domain where the recorder is the only node, when it records a second and gets
     SIGTERM, then it exits 0 with a readable bag without topics: it does not record its own
     /parameter_events (and has no /rosout publisher)."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str((int(os.environ['ROS_DOMAIN_ID']) + 101) % 230))
-    process = start_recorder(tmp_path / 'alone', env=env)
-    deadline = time.monotonic() + 15.0
-    while not (tmp_path / 'alone').exists() and time.monotonic() < deadline:
-        time.sleep(0.02)
-    time.sleep(1.0)
-    process.send_signal(signal.SIGTERM)
-    _, err = process.communicate(timeout=15)
+    with DomainClaim(environ={}) as empty:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(empty.id))
+        process = start_recorder(tmp_path / 'alone', env=env)
+        deadline = time.monotonic() + 15.0
+        while not (tmp_path / 'alone').exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(1.0)
+        process.send_signal(signal.SIGTERM)
+        _, err = process.communicate(timeout=15)
     assert process.returncode == 0, err
     assert recorded(tmp_path / 'alone') == {}
     info = yaml.safe_load((tmp_path / 'alone' / 'metadata.yaml').read_text())

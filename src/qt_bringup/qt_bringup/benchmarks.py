@@ -96,7 +96,7 @@ class RelayChainRun(Run):
         params_dir = os.path.join(self.out_dir, 'params')
         os.makedirs(log_dir, exist_ok=True)
         os.makedirs(params_dir, exist_ok=True)
-        env = dict(os.environ, PYTHONUNBUFFERED='1', ROS_LOG_DIR=os.path.join(log_dir, 'ros'))
+        env = self.node_environment(log_dir)
         for role in CHAIN:
             params = {'role': role, 'message_path': self.message_path}
             if role == 'plant':

@@ -31,6 +31,7 @@ from qt_common.lockstep import LOCKSTEP_BROKEN
 from qt_common.node_main import DUMP_SIGNAL
 from qt_msgs.msg import SimEvent, SimStatus
 from qt_bringup.bag_recover import recover
+from qt_bringup.domains import DomainClaim
 from qt_bringup.scenario import NODES, node_parameters
 from qt_bringup.summary import summarize
 
@@ -162,6 +163,7 @@ class Run:
         self.fly_on_death = {name.strip() for name in
                              os.environ.get('QT_RUN_FLY_ON_DEATH', '').split(',') if name.strip()}
         self.reported_dead = set()
+        self.domain_id = None  # the ROS domain of the run (set by execute)
 
     # -- set-up ------------------------------------------------------------------------
 
@@ -187,10 +189,15 @@ class Run:
             files[node] = ([defaults] if os.path.isfile(defaults) else []) + [path]
         return files
 
+    def node_environment(self, log_dir):
+        """The environment of the run's processes: its ROS domain, unbuffered output."""
+        return dict(os.environ, PYTHONUNBUFFERED='1', ROS_LOG_DIR=os.path.join(log_dir, 'ros'),
+                    ROS_DOMAIN_ID=str(self.domain_id))
+
     def start(self):
         log_dir = os.path.join(self.out_dir, 'logs')
         os.makedirs(log_dir, exist_ok=True)
-        env = dict(os.environ, PYTHONUNBUFFERED='1', ROS_LOG_DIR=os.path.join(log_dir, 'ros'))
+        env = self.node_environment(log_dir)
         files = self.write_parameters()
         bag_dir = None
         if self.record:
@@ -275,12 +282,19 @@ class Run:
         self.flight_wall_time = time.monotonic() - started
 
     def execute(self):
-        """Run the scenario; returns the summary dict (also written to summary.json)."""
+        """Run the scenario on a ROS domain of its own (:mod:`qt_bringup.domains`); returns the
+        summary dict (also written to summary.json)."""
+        with DomainClaim() as domain:
+            self.domain_id = domain.id
+            return self._execute()
+
+    def _execute(self):
         os.makedirs(self.out_dir, exist_ok=True)
         previous = {sig: signal.signal(sig, self.on_signal)
                     for sig in (signal.SIGINT, signal.SIGTERM)}
         context = rclpy.Context()
-        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(context=context, domain_id=self.domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
         node = rclpy.create_node('bringup', context=context)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
@@ -305,6 +319,7 @@ class Run:
         summary = summarize(self.scenario, bag_dir, problems=self.problems,
                             interrupted=self.interrupted, lockstep=not self.realtime,
                             wall_time=time.monotonic() - wall_start)
+        summary['ros_domain_id'] = self.domain_id
         with open(os.path.join(self.out_dir, 'summary.json'), 'w', encoding='utf-8') as stream:
             json.dump(summary, stream, indent=2)
         return summary

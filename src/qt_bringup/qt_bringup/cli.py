@@ -10,10 +10,12 @@
 """
 import argparse
 import datetime
+import itertools
 import os
 import subprocess
 import sys
 
+from qt_bringup.domains import DomainError
 from qt_bringup.scenario import ScenarioError, library, load_scenario
 
 ROOT = os.environ.get('QT_ROOT') or os.getcwd()
@@ -21,8 +23,18 @@ DEMO_SCENARIO = 'hover'
 
 
 def default_out_dir(name):
+    """A new directory bags/<name>-<time>, with -2, -3, ... when runs start in the same second
+    (made here, so that two runs never pick the same one)."""
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
-    return os.path.join(ROOT, 'bags', f'{name}-{stamp}')
+    base = os.path.join(ROOT, 'bags', f'{name}-{stamp}')
+    os.makedirs(os.path.dirname(base), exist_ok=True)
+    for count in itertools.count(1):
+        path = base if count == 1 else f'{base}-{count}'
+        try:
+            os.mkdir(path)
+        except FileExistsError:
+            continue
+        return path
 
 
 def report_lines(summary):
@@ -48,11 +60,12 @@ def run_scenario(args):
     scenario = load_scenario(args.scenario)
     if args.seed is not None:
         scenario['seed'] = args.seed
+    overrides = parse_overrides(args.set or [])
+    if args.out and os.path.exists(os.path.join(args.out, 'bag')):
+        raise ScenarioError(f'{os.path.abspath(args.out)} already holds a run; '
+                            f'choose another --out')
     out = os.path.abspath(args.out or default_out_dir(scenario['name']))
-    if os.path.exists(os.path.join(out, 'bag')):
-        raise ScenarioError(f'{out} already holds a run; choose another --out')
-    summary = Run(scenario, out, realtime=args.realtime,
-                  overrides=parse_overrides(args.set or [])).execute()
+    summary = Run(scenario, out, realtime=args.realtime, overrides=overrides).execute()
     print('\n'.join(report_lines(summary)), file=sys.stderr)
     print(out)
     if summary['outcome'] == 'interrupted':
@@ -123,7 +136,7 @@ def main(argv=None):
             return run_benchmarks(args.name)
         if args.command == 'report':
             return run_report(args)
-    except (ScenarioError, ValueError) as error:
+    except (ScenarioError, ValueError, DomainError) as error:
         print(f'qt {args.command}: {error}', file=sys.stderr)
         return 2
     return 0
