@@ -179,6 +179,8 @@ class Run:
                                f'(it runs {sorted(parameters)})')
             parameters[node].update(extra)
         self.scenario['duration'] = float(parameters['plant']['duration'])
+        if 'reference' in parameters and 'duration' not in self.overrides.get('reference', {}):
+            parameters['reference']['duration'] = self.scenario['duration']  # the plant's
         for node, params in parameters.items():
             params['use_sim_time'] = True
             path = os.path.join(params_dir, f'{node}.yaml')

@@ -11,6 +11,7 @@ import time
 
 from rclpy import _rclpy_pybind11 as _rclpy
 
+from qt_common import wire
 from qt_common.conventions import stamp_to_ns
 from qt_common.params import declare
 
@@ -181,36 +182,51 @@ class _Housekeeping:
                 _run_coroutine(waitable.execute(waitable.take_data()))
 
 
-def spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.01, stop=None):
+def _take_all(sub):
+    """Hand every message waiting on ``sub`` to its callback."""
+    handle, msg_type, raw, callback = sub.handle, sub.msg_type, sub.raw, sub.callback
+    taken = handle.take_message(msg_type, raw)
+    while taken is not None:
+        callback(taken[0])
+        taken = handle.take_message(msg_type, raw)
+
+
+def spin_lean(node, idle=None, housekeeping_period=0.1, wait_timeout=0.01, stop=None):
     """Spin ``node`` with one kept wait set over its topic subscriptions.
 
-    The topic subscriptions are waited on directly and every ready message is taken (raw
-    bytes for a raw subscription) and handed to the subscription's callback. Everything else
-    (parameter services, timers, the /clock subscription of the time source, QoS event
-    handlers) is polled every ``housekeeping_period`` [s] and served directly
-    (:class:`_Housekeeping`). ``idle()``, if given, runs after each wake-up, for wall-clock
-    timeouts. It returns when the context is shut down or ``stop.count`` (a
-    ``node_main.StopRequest``) is non-zero.
+    The wait set holds the subscriptions ``node.wanted_subscriptions()`` names (all topic
+    subscriptions when the node has no such method): a lockstep node wakes only for the
+    message that can complete its next step. At every wake-up every message waiting on any
+    subscription is taken (raw bytes for a raw subscription) and handed to the subscription's
+    callback, those not waited on first, so that a trigger meets the freshest inputs. A
+    delivery that wakes a node costs about 35 µs of CPU on the 2-core machine, the same again
+    in the middleware's receive thread, which runs in any case. Everything else (parameter
+    services, timers, the /clock subscription of the time source, QoS event handlers) is
+    polled every ``housekeeping_period`` [s] and served directly (:class:`_Housekeeping`).
+    ``idle()``, if given, runs after each wake-up, for wall-clock timeouts. It returns when the
+    context is shut down or ``stop.count`` (a ``node_main.StopRequest``) is non-zero.
     """
     context = node.context
     housekeeping = _Housekeeping(node)
     subscriptions = [s for s in node.subscriptions if s.topic_name != '/clock']
+    wanted = getattr(node, 'wanted_subscriptions', lambda: subscriptions)
     wait_set = _rclpy.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, context.handle)
     timeout_ns = int(wait_timeout * 1e9)
     next_housekeeping = 0.0
     try:
         while context.ok() and not (stop is not None and stop.count):
+            waited = wanted()
             wait_set.clear_entities()
-            for sub in subscriptions:
+            for sub in waited:
                 wait_set.add_subscription(sub.handle)
             wait_set.wait(timeout_ns)
             ready = wait_set.get_ready_entities('subscription')
             for sub in subscriptions:
+                if sub not in waited:
+                    _take_all(sub)
+            for sub in waited:
                 if sub.handle.pointer in ready:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                    while taken is not None:
-                        sub.callback(taken[0])
-                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                    _take_all(sub)
             if idle is not None:
                 idle()
             now = time.monotonic()
@@ -227,11 +243,31 @@ class LockstepNode:
     """The input side every lockstep node shares; mix it into an rclpy Node before ``Node``.
 
     The node sets ``self.sync`` (a :class:`LockstepSync`), declares ``input_timeout`` [s]
-    with :meth:`declare_input_timeout`, routes its trigger topic to :meth:`on_trigger` and its
-    other inputs to :meth:`on_input`,
+    with :meth:`declare_input_timeout`, subscribes its trigger topic with
+    :meth:`subscribe_trigger` and each other input with :meth:`subscribe_input`,
     and implements ``on_step(stamp, trigger, inputs)``, called once per complete step in order.
     An input still missing after ``input_timeout`` wall seconds is logged and gone on without.
     """
+
+    def subscribe_trigger(self, msg_class, topic, profile, **kwargs):
+        """Subscribe the trigger topic to :meth:`on_trigger` (through :mod:`qt_common.wire`)."""
+        self._trigger_subscription = wire.create_subscription(
+            self, msg_class, topic, self.on_trigger, profile, **kwargs)
+
+    def subscribe_input(self, name, msg_class, topic, profile):
+        """Subscribe the input ``name`` of ``self.sync`` to :meth:`on_input`."""
+        if not hasattr(self, '_input_subscriptions'):
+            self._input_subscriptions = {}
+        self._input_subscriptions[name] = wire.create_subscription(
+            self, msg_class, topic, lambda msg: self.on_input(name, msg), profile)
+
+    def wanted_subscriptions(self):
+        """What :func:`spin_lean` waits on now: the inputs the oldest pending step still lacks,
+        else the trigger (the other inputs are taken at each wake-up)."""
+        missing = self.sync.missing()
+        if missing:
+            return [self._input_subscriptions[name] for name in missing]
+        return [self._trigger_subscription]
 
     def declare_input_timeout(self, missing='a missing input'):
         """Declare and set ``input_timeout`` [s], the wait for ``missing``."""

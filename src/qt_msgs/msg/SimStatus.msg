@@ -2,6 +2,8 @@
 std_msgs/Header header
 
 uint64 step                     # control step index k (t_k = k / control_rate)
+uint32 period_steps             # sim/status goes out every this many steps (and at the start,
+                                # on a change, at the end)
 bool running                    # the clock has started and not yet reached the duration
 bool finished                   # the scenario's duration was reached; the plant stopped
 bool on_ground

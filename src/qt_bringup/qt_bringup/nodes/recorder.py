@@ -9,7 +9,8 @@ appears, requesting what all its publishers offer (reliable only if all are reli
 transient local only if all are), with a keep-last 5000 reader queue, and writes the offered
 profiles into the bag. It does not record what it publishes itself: it has no /rosout
 publisher (its log goes to the console) and no parameter services. For speed it keeps one
-rcl wait set and takes serialized messages straight from the subscriptions, with no executor.
+rcl wait set and takes serialized messages straight from the subscriptions, with no executor,
+in batches (``BATCH_PERIOD``).
 On SIGINT or SIGTERM it drains until 0.3 s pass without a message (at most 3 s; a second
 signal ends the drain at once), closes the bag and exits 0.
 """
@@ -33,6 +34,9 @@ from qt_common.node_main import StopRequest
 
 READER_DEPTH = 5000
 MAX_WAIT_NS = 100_000_000      # bounds how long a signal waits to be seen
+# After a take the recorder sleeps this long, so that it wakes once per batch of messages, not
+# once per message (the log time is the middleware's receive time, which this does not move).
+BATCH_PERIOD = 0.01            # [s]
 DRAIN_QUIET_NS = 300_000_000
 DRAIN_MAX_NS = 3_000_000_000
 
@@ -159,7 +163,8 @@ class Recorder:
             if now >= next_discovery:
                 self.discover()
                 next_discovery = now + period_ns
-            self.wait_and_take(min(next_discovery - now, MAX_WAIT_NS))
+            if self.wait_and_take(min(next_discovery - now, MAX_WAIT_NS)):
+                time.sleep(BATCH_PERIOD)
         self.drain(stop)
 
     def drain(self, stop):

@@ -121,6 +121,7 @@ class Relay(Node):
         ns_to_stamp(self.step * self.step_ns, msg.header.stamp)
         msg.header.frame_id = WORLD_FRAME
         msg.step = self.step
+        msg.period_steps = self.status_period
         msg.running = self.running
         msg.finished = self.finished
         self.status_pub.publish(msg)

@@ -91,15 +91,15 @@ class Allocator(LockstepNode, Node):
         self.controller_lost = False      # the middleware reported the controller's publisher lost
         self.silences = 0
         self.publisher = wire.Publisher(self, MotorCommand, 'motors/command', qos.LOCKSTEP)
-        wire.create_subscription(
-            self, ControlEffort, 'control/nominal', self.on_trigger, qos.LIVELY,
+        self.subscribe_trigger(
+            ControlEffort, 'control/nominal', qos.LIVELY,
             event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
-        wire.create_subscription(self, Odometry, 'odom', self.on_odom, qos.LOCKSTEP)
+        self.odom_subscription = wire.create_subscription(self, Odometry, 'odom', self.on_odom,
+                                                          qos.LOCKSTEP)
         if self.use_observer:
-            wire.create_subscription(self, ControlEffort, 'control/compensation',
-                                     lambda m: self.on_input('compensation', m), qos.LOCKSTEP)
-            wire.create_subscription(self, SupervisorState, 'supervisor/state',
-                                     lambda m: self.on_input('supervisor', m), qos.LOCKSTEP)
+            self.subscribe_input('compensation', ControlEffort, 'control/compensation',
+                                 qos.LOCKSTEP)
+            self.subscribe_input('supervisor', SupervisorState, 'supervisor/state', qos.LOCKSTEP)
         self.get_logger().info(f'mode {self.mode} for {vehicle.name}'
                                f'{", with the observer" if self.use_observer else ""}')
 
@@ -127,6 +127,12 @@ class Allocator(LockstepNode, Node):
             pending.popitem(last=False)
 
     # -- controller death ------------------------------------------------------------------
+    def wanted_subscriptions(self):
+        """``odom`` wakes the node only during the descent; else it is taken as it comes."""
+        if self.descending:
+            return [self.odom_subscription]
+        return super().wanted_subscriptions()
+
     def on_liveliness(self, info):
         lost = info.alive_count == 0 and self.last_nominal is not None
         if lost and not self.controller_lost:

@@ -170,15 +170,12 @@ class Controller(LockstepNode, Node):
         self.last_output = ControlOutput(0.0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
         self.invalid_steps = 0
         self.publisher = wire.Publisher(self, ControlEffort, 'control/nominal', qos.LIVELY)
-        wire.create_subscription(self, Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
-        wire.create_subscription(self, TrajectorySetpoint, 'reference',
-                                 lambda m: self.on_input('reference', m), qos.LOCKSTEP)
+        self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
+        self.subscribe_input('reference', TrajectorySetpoint, 'reference', qos.LOCKSTEP)
         if self.use_supervisor:
-            wire.create_subscription(self, SupervisorState, 'supervisor/state',
-                                     lambda m: self.on_input('supervisor', m), qos.LOCKSTEP)
+            self.subscribe_input('supervisor', SupervisorState, 'supervisor/state', qos.LOCKSTEP)
         if self.uses_track:
-            wire.create_subscription(self, TargetTrack, 'target/track',
-                                     lambda m: self.on_input('track', m), qos.LOCKSTEP)
+            self.subscribe_input('track', TargetTrack, 'target/track', qos.LOCKSTEP)
         self.get_logger().info(f'law {law_name} for {vehicle.name} (yaw-rate mode: '
                                f'{self.emergency_law.name}), '
                                f'{"lockstep" if lockstep else "real time"}')

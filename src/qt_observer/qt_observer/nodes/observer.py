@@ -213,13 +213,10 @@ class Observer(LockstepNode, Node):
         self.fault_pub = wire.Publisher(self, RotorFaultEstimate, 'observer/rotor_faults',
                                         qos.LOCKSTEP)
         self.state_pub = wire.Publisher(self, SupervisorState, 'supervisor/state', qos.LOCKSTEP)
-        wire.create_subscription(self, Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
-        wire.create_subscription(self, MotorCommand, 'motors/command',
-                                 lambda m: self.on_input('command', m), qos.LOCKSTEP)
-        wire.create_subscription(self, ControlEffort, 'control/nominal',
-                                 lambda m: self.on_input('nominal', m), qos.LOCKSTEP)
-        wire.create_subscription(self, TrajectorySetpoint, 'reference',
-                                 lambda m: self.on_input('reference', m), qos.LOCKSTEP)
+        self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
+        self.subscribe_input('command', MotorCommand, 'motors/command', qos.LOCKSTEP)
+        self.subscribe_input('nominal', ControlEffort, 'control/nominal', qos.LOCKSTEP)
+        self.subscribe_input('reference', TrajectorySetpoint, 'reference', qos.LOCKSTEP)
         self.get_logger().info(f'UDE + rotor faults + supervisor for {vehicle.name}, '
                                f'epsilon_m {self.supervisor.loe_threshold:.2f}, '
                                f'{"lockstep" if lockstep else "real time"}')

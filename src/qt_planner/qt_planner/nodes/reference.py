@@ -1,28 +1,36 @@
 """The ``reference`` node: publishes the scenario's set-points, then its path, on ``reference``.
 
-Triggered by ``odom`` stamped t_k, it publishes every ``period_steps`` steps, stamped t_k, the
-set-point in force at t_k (zero velocity, acceleration and jerk) or, once the optional
-``path`` (YAML text of qt_planner.paths.path_from_config: circle, helix, vertical_helix) has
-started, the path's position, velocity, acceleration, yaw and yaw rate at t_k.
+It publishes every ``period_steps`` control steps, stamped t_k, the set-point in force at t_k
+(zero velocity, acceleration and jerk) or, once the optional ``path`` (YAML text of
+qt_planner.paths.path_from_config: circle, helix, vertical_helix) has started, the path's
+position, velocity, acceleration, yaw and yaw rate at t_k. Nothing at or after ``duration``
+(the plant's; 0: no end).
+
+In lockstep the references are a function of time alone, so they are published ahead of the
+plant: on each ``sim/status`` of step k (it comes every ``period_steps`` of the status) up to
+step k + 2 status periods. The controller then has its reference before its odometry, and
+this node is woken tens of times a second instead of at every step. In real-time mode (a real
+vehicle) it is triggered by ``odom`` stamped t_k and publishes the reference of t_k.
 """
 import yaml
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from qt_common import qos, wire
-from qt_common.conventions import WORLD_FRAME, stamp_to_ns
+from qt_common.conventions import WORLD_FRAME, ns_to_stamp, stamp_to_ns
 from qt_common.lockstep import step_period_ns
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare
-from qt_msgs.msg import TrajectorySetpoint
+from qt_msgs.msg import SimStatus, TrajectorySetpoint
 from qt_planner.paths import PathPoint, path_from_config
 from qt_planner.setpoints import SetpointSequence
 
 ZERO = (0.0, 0.0, 0.0)
+LEAD_STATUS_PERIODS = 2  # lockstep: references this many status periods ahead of the plant
 
 
 class ReferencePublisher(Node):
-    """Publishes a :class:`SetpointSequence` at the control steps."""
+    """Publishes a :class:`SetpointSequence` (then a path) at the control steps."""
 
     def __init__(self):
         super().__init__('reference')
@@ -42,17 +50,38 @@ class ReferencePublisher(Node):
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         self.period = declare(self, 'period_steps', 1,
                               'publish every this many control steps', 'steps', 1, 10000)
+        lockstep = declare(self, 'lockstep', True, 'publish ahead of the plant, paced by '
+                           'sim/status (false: on each odom, for a real vehicle)')
+        duration = declare(self, 'duration', 0.0, "the plant's duration: nothing is published "
+                           'for t at or after it (0: no end)', 's', 0.0, 1e6)
         self.step_ns = step_period_ns(control_rate)
+        self.end_step = round(duration * 1e9 / self.step_ns) if duration > 0 else None
+        self.next_step = 0  # lockstep: the first step not published yet
         self.last_stamp = None
         self.publisher = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LOCKSTEP)
-        wire.create_subscription(self, Odometry, 'odom', self.on_odom, qos.LOCKSTEP)
+        if lockstep:
+            wire.create_subscription(self, SimStatus, 'sim/status', self.on_status, qos.LATCHED)
+        else:
+            wire.create_subscription(self, Odometry, 'odom', self.on_odom, qos.LOCKSTEP)
+
+    def on_status(self, status):
+        """Publish every reference up to two status periods after the plant's step."""
+        last = status.step + LEAD_STATUS_PERIODS * max(1, status.period_steps)
+        if self.end_step is not None:
+            last = min(last, self.end_step - 1)
+        for step in range(self.next_step, last + 1):
+            if step % self.period == 0:
+                self.publish(step * self.step_ns)
+        self.next_step = max(self.next_step, last + 1)
 
     def on_odom(self, odom):
         stamp = stamp_to_ns(odom.header.stamp)
         if stamp == self.last_stamp or round(stamp / self.step_ns) % self.period:
             return
+        if self.end_step is not None and stamp >= self.end_step * self.step_ns:
+            return
         self.last_stamp = stamp
-        self.publisher.publish(self.setpoint(odom.header.stamp, stamp / 1e9))
+        self.publish(stamp)
 
     def point(self, t):
         """The :class:`PathPoint` in force at ``t`` [s]: the path once started, else a set-point."""
@@ -61,17 +90,18 @@ class ReferencePublisher(Node):
         position, yaw = self.sequence.at(t)
         return PathPoint(position, ZERO, ZERO, yaw, 0.0)
 
-    def setpoint(self, stamp, t):
-        point = self.point(t)
+    def publish(self, stamp):
+        """Publish the reference of t = ``stamp`` [ns]."""
+        point = self.point(stamp / 1e9)
         msg = self.publisher.new()
-        msg.header.stamp = stamp
+        ns_to_stamp(stamp, msg.header.stamp)
         msg.header.frame_id = WORLD_FRAME
         msg.position.x, msg.position.y, msg.position.z = point.position
         msg.velocity.x, msg.velocity.y, msg.velocity.z = point.velocity
         msg.acceleration.x, msg.acceleration.y, msg.acceleration.z = point.acceleration
         msg.yaw = point.yaw
         msg.yaw_rate = point.yaw_rate
-        return msg
+        self.publisher.publish(msg)
 
 
 main = main_for(ReferencePublisher)

@@ -133,12 +133,11 @@ class Replanner(LockstepNode, Node):
         self.failed_steps = 0
         self.publisher = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LOCKSTEP)
         self.plan_pub = self.create_publisher(Path, 'plan', qos.LATCHED)
-        wire.create_subscription(self, Odometry, 'odom', self.on_trigger, qos.LOCKSTEP)
+        self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
         # best effort: matches any publisher (a tool's volatile one, a latched one)
         self.create_subscription(PoseStamped, 'goal', self.on_goal, qos.SENSOR)
         if self.follow_target:
-            wire.create_subscription(self, Odometry, 'target/odom',
-                                     lambda m: self.on_input('target', m), qos.LOCKSTEP)
+            self.subscribe_input('target', Odometry, 'target/odom', qos.LOCKSTEP)
         self.get_logger().info(
             f'MPC preset {preset}{" constrained" if constrained else ""}, replanning every '
             f'{self.replan_period} steps, '

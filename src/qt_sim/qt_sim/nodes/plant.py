@@ -273,6 +273,7 @@ class Plant(Node):
         ns_to_stamp(stamp, msg.header.stamp)
         msg.header.frame_id = 'map'
         msg.step = self.step
+        msg.period_steps = self.steps_per_clock
         msg.running = self.running
         msg.finished = self.finished
         msg.on_ground = self.model.on_ground
