@@ -10,6 +10,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from qt_common.conventions import stamp_to_ns
+from qt_common.wire import header_stamp_ns
 
 
 def _records(bag_dir, topics=None):
@@ -42,6 +43,15 @@ def read_raw_with_types(bag_dir, topics=None):
     for topic, msgtype, log_time, raw, _ in _records(bag_dir, topics):
         result.setdefault(topic, (msgtype, []))[1].append((log_time, bytes(raw)))
     return result
+
+
+def stamps_and_log_times(bag_dir, topic):
+    """(header stamps [ns], log times [ns]) of a topic whose messages start with a
+    std_msgs/Header, as int64 arrays in recorded order (the payloads are not decoded)."""
+    pairs = [(header_stamp_ns(raw), log_time)
+             for _, _, log_time, raw, _ in _records(bag_dir, [topic])]
+    array = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    return array[:, 0], array[:, 1]
 
 
 def stamps(messages):

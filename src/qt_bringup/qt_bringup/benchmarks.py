@@ -9,6 +9,9 @@
   fixed yardstick) and ``relay_floor_raw`` (the nodes' codec path). Each kind also reports the
   CPU time per step of each of its processes, which other load on the machine disturbs less
   than the wall time.
+- ``realtime_latency``: the hover graph on the wall clock, recorded, 60 s at 500 Hz and at
+  200 Hz: the chain latency odom -> motors/command (median, p99, max), the share of steps
+  answered within the period and the steps the plant integrated with a stale command.
 - ``dds_round_trip``: publish-to-receive round trip of a small message between this process
   and an ``echo`` relay process, measured on a kept rcl wait set, against the same loop between
   two nodes of one process.
@@ -243,6 +246,30 @@ def bench_hover_graph_rtf(repeats=3, duration=5.0):
     return result
 
 
+# -- real time -------------------------------------------------------------------------------
+
+def bench_realtime_latency(duration=60.0, rates=(500.0, 200.0)):
+    """The hover graph on the wall clock, recorded, at each control rate: the summary's
+    ``realtime`` figures (chain latency odom -> motors/command from the recorder's receive
+    times, share of steps answered within the period, stale commands)."""
+    result = {'unit': 'ms (latency), share of steps (answered_within_period)',
+              'measured': 'odom -> motors/command of the same stamp, both as received by the '
+                          'recorder; a step is answered within the period when its command '
+                          'came less than one period after its odom',
+              'scenario': 'hover', 'simulated_s': duration}
+    for rate in rates:
+        out = tempfile.mkdtemp(prefix='qt-bench-realtime-')
+        scenario = dict(load_scenario('hover'), duration=duration, control_rate=rate)
+        summary = Run(scenario, out, realtime=True).execute()
+        if summary['problems'] or 'realtime' not in summary:
+            raise RuntimeError(f'real-time run at {rate:g} Hz in {out} failed: '
+                               + '; '.join(summary['problems']))
+        result[f'{rate:g}_hz'] = summary['realtime']
+        shutil.rmtree(out, ignore_errors=True)
+    result['context'] = machine_context()
+    return result
+
+
 # -- DDS round trip --------------------------------------------------------------------------
 
 class _PingLoop:
@@ -408,6 +435,7 @@ REPOSITORY_BENCHMARKS = {
 
 BENCHMARKS = {
     'hover_graph_rtf': bench_hover_graph_rtf,
+    'realtime_latency': bench_realtime_latency,
     'dds_round_trip': bench_dds_round_trip,
     **{name: functools.partial(_repository_benchmark, *entry)
        for name, entry in REPOSITORY_BENCHMARKS.items()},

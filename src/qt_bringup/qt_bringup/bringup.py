@@ -149,10 +149,12 @@ class NodeProcess:
 class Run:
     """A scenario run: processes, graph checks, the START event, monitoring, shutdown."""
 
-    def __init__(self, scenario, out_dir, realtime=False, overrides=None, record=True):
+    def __init__(self, scenario, out_dir, realtime=False, overrides=None, record=True,
+                 strict_realtime=False):
         self.scenario = scenario
         self.out_dir = out_dir
         self.realtime = realtime
+        self.strict_realtime = strict_realtime
         self.overrides = overrides or {}
         self.record = record
         self.processes = {}
@@ -320,7 +322,8 @@ class Run:
             self.problems += self.lockstep_breaks()
         summary = summarize(self.scenario, bag_dir, problems=self.problems,
                             interrupted=self.interrupted, lockstep=not self.realtime,
-                            wall_time=time.monotonic() - wall_start)
+                            wall_time=time.monotonic() - wall_start,
+                            strict_realtime=self.strict_realtime)
         summary['ros_domain_id'] = self.domain_id
         with open(os.path.join(self.out_dir, 'summary.json'), 'w', encoding='utf-8') as stream:
             json.dump(summary, stream, indent=2)

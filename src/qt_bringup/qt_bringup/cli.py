@@ -2,7 +2,8 @@
 
   demo                  the headline scenario, recorded, with a short report
   test [PYTEST ARGS]    the test suite
-  run SCENARIO [--seed N] [--out DIR] [--realtime] [--set NODE.PARAM=VALUE ...]
+  run SCENARIO [--seed N] [--out DIR] [--realtime | --strict-realtime]
+               [--set NODE.PARAM=VALUE ...]
   scenarios             the scenario library, one line each
   bench [NAME]          benchmarks, JSON on stdout
   report BAG [BAG ...] [--out DIR] [--after T]
@@ -47,9 +48,19 @@ def report_lines(summary):
                        ('modes_entered', 'supervisor modes entered')):
         if key in summary:
             lines.append(f'  {label}: {summary[key]}')
+    realtime = summary.get('realtime')
+    if realtime and 'latency_ms' in realtime:
+        latency = realtime['latency_ms']
+        lines.append(f"  real time: odom -> motors/command median {latency['median']} ms, "
+                     f"p99 {latency['p99']} ms, max {latency['max']} ms (period "
+                     f"{realtime['period_ms']} ms); {realtime['answered_within_period']:.2%} of "
+                     f"the steps answered within the period; {realtime['stale_commands']} stale "
+                     f"commands")
     for criterion in summary['criteria']:
         mark = 'ok  ' if criterion['passed'] else 'FAIL'
         lines.append(f"  [{mark}] {criterion['name']}: {criterion['detail']}")
+    for warning in summary.get('warnings', []):
+        lines.append(f'  warning: {warning}')
     for problem in summary['problems']:
         lines.append(f'  problem: {problem}')
     return lines
@@ -65,7 +76,8 @@ def run_scenario(args):
         raise ScenarioError(f'{os.path.abspath(args.out)} already holds a run; '
                             f'choose another --out')
     out = os.path.abspath(args.out or default_out_dir(scenario['name']))
-    summary = Run(scenario, out, realtime=args.realtime, overrides=overrides).execute()
+    summary = Run(scenario, out, realtime=args.realtime or args.strict_realtime,
+                  overrides=overrides, strict_realtime=args.strict_realtime).execute()
     print('\n'.join(report_lines(summary)), file=sys.stderr)
     print(out)
     if summary['outcome'] == 'interrupted':
@@ -101,6 +113,8 @@ def main(argv=None):
     run.add_argument('--out', help='run directory (default bags/<scenario>-<time>)')
     run.add_argument('--realtime', action='store_true',
                      help='step on the wall clock instead of lockstep')
+    run.add_argument('--strict-realtime', action='store_true',
+                     help='real time, and a chain latency p99 over the period fails the run')
     run.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
                      help='override a node parameter (repeatable)')
     sub.add_parser('scenarios', help='list the scenario library')

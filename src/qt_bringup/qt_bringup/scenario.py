@@ -124,7 +124,7 @@ def node_parameters(scenario, realtime=False):
                       'path': path, 'lockstep': not realtime,
                       'duration': scenario['duration']},
         'controller': {'lockstep': not realtime},
-        'allocator': {},
+        'allocator': {'lockstep': not realtime},
         'observer': {'lockstep': not realtime},
         'tracker': {'lockstep': not realtime},
         'replanner': {'lockstep': not realtime, 'path': path},

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 
-from qt_bringup.bag_reader import position_errors, read_messages, stamps
+from qt_bringup.bag_reader import position_errors, read_messages, stamps, stamps_and_log_times
 from qt_common.conventions import stamp_to_ns
 
 MODE_NAMES = {0: 'SAFE', 1: 'EMERGENCY', 2: 'SAFE_ZONE', 3: 'LANDING', 4: 'LANDED'}
@@ -129,13 +129,55 @@ def lockstep_problems(messages, duration):
     return problems
 
 
+def realtime_figures(bag_dir, control_rate, stale_commands):
+    """How a real-time run kept its period, from the recorder's receive times (log times).
+
+    The chain latency of step k is the receive time of ``motors/command`` stamped t_k minus
+    that of ``odom`` stamped t_k; a step answered within the period has its command before the
+    next state is due. ``stale_commands`` is the plant's count of steps integrated with a
+    command that did not answer the state they started from.
+    """
+    period_ns = round(1e9 / control_rate)
+    odom_stamps, odom_times = stamps_and_log_times(bag_dir, '/odom')
+    command_stamps, command_times = stamps_and_log_times(bag_dir, '/motors/command')
+    received = dict(zip(command_stamps.tolist(), command_times.tolist()))
+    latencies = np.array([received[s] - t for s, t in zip(odom_stamps.tolist(),
+                                                          odom_times.tolist()) if s in received])
+    steps = len(odom_stamps)
+    figures = {'period_ms': _round(period_ns / 1e6), 'steps': steps,
+               'steps_answered': int(latencies.size),
+               'stale_commands': stale_commands}
+    if latencies.size:
+        ms = latencies / 1e6
+        figures['latency_ms'] = {'median': _round(float(np.median(ms)), 3),
+                                 'p99': _round(float(np.percentile(ms, 99)), 3),
+                                 'max': _round(float(ms.max()), 3)}
+        figures['answered_within_period'] = _round(
+            float(np.count_nonzero(latencies <= period_ns)) / steps, 5)
+    return figures
+
+
+def realtime_warnings(figures):
+    """What a real-time run's figures say it did not keep up with."""
+    latency = figures.get('latency_ms')
+    if latency is None:
+        return ['no motors/command answered an odom: no chain latency measured']
+    if latency['p99'] > figures['period_ms']:
+        return [f'chain latency p99 {latency["p99"]:.3f} ms exceeds the period '
+                f'{figures["period_ms"]:.3f} ms ({figures["answered_within_period"]:.2%} of '
+                f'the steps answered within it, {figures["stale_commands"]} stale commands)']
+    return []
+
+
 def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None,
-              lockstep=True):
+              lockstep=True, strict_realtime=False):
     """The summary dict of a run whose bag is ``bag_dir`` (None if it never started); a lockstep
-    run's problems include :func:`lockstep_problems`."""
+    run's problems include :func:`lockstep_problems`; a real-time run has a ``realtime``
+    section, and what it did not keep up with under ``warnings`` (problems with
+    ``strict_realtime``)."""
     summary = {'scenario': scenario['name'], 'seed': scenario['seed'],
                'duration': scenario['duration'], 'bag': bag_dir,
-               'wall_time': _round(wall_time, 2), 'problems': list(problems)}
+               'wall_time': _round(wall_time, 2), 'problems': list(problems), 'warnings': []}
     figures = {}
     if bag_dir is not None:
         try:
@@ -143,6 +185,12 @@ def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None,
             figures = flight_figures(messages, scenario['events'])
             if lockstep and not interrupted:
                 summary['problems'] += lockstep_problems(messages, scenario['duration'])
+            if not lockstep:
+                statuses = messages.get('/sim/status', [])
+                stale = int(statuses[-1].stale_commands) if statuses else None
+                summary['realtime'] = realtime_figures(bag_dir, scenario['control_rate'], stale)
+                found = realtime_warnings(summary['realtime'])
+                summary['problems' if strict_realtime else 'warnings'] += found
         except Exception as error:  # noqa: BLE001 - an unreadable bag is a result to report
             summary['problems'].append(f'the bag could not be read: {error}')
     criteria = check_criteria(scenario['success'], figures) if figures else []

@@ -29,6 +29,7 @@ from rosidl_parser import definition
 MESSAGE_PATHS = ('codec', 'typed')
 ENCAPSULATION = b'\x00\x01\x00\x00'  # CDR, little endian
 _U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')  # builtin_interfaces/Time: sec, nanosec
 _ZEROS = bytes(8)
 # rosidl basic type -> struct format character (size = alignment)
 _PRIMITIVES = {
@@ -47,6 +48,13 @@ def message_path():
     if path not in MESSAGE_PATHS:
         raise WireError(f'QT_MESSAGE_PATH={path!r}: expected one of {", ".join(MESSAGE_PATHS)}')
     return path
+
+
+def header_stamp_ns(data):
+    """The header stamp [ns] of the CDR bytes of a message whose first field is a
+    std_msgs/Header, read without decoding the rest."""
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def _message_class(namespaced):

@@ -13,6 +13,8 @@ float64 impact_speed            # [m/s] largest ground impact speed so far
 uint32 command_timeouts         # lockstep waits for motors/command that timed out
 uint32 rejected_events          # invalid sim/events received
 uint32 rejected_commands        # non-finite or out-of-range motor commands received
+uint32 stale_commands           # real-time mode: steps integrated with a command that does not
+                                # answer the state they started from (stamped t_k), so late
 float64[4] rotor_loss_of_effectiveness  # the true LoE of each rotor now
 float64 added_mass              # [kg]
 geometry_msgs/Vector3 wind      # [m/s] wind velocity in map now

@@ -130,7 +130,8 @@ class Recorder:
         log.debug(f'recording {topic} ({types[0]})')
 
     def wait_and_take(self, timeout_ns):
-        """Wait up to timeout_ns for messages, take all that are there; return how many."""
+        """Wait up to timeout_ns for messages, write all that are there in the order they were
+        received (their log time is the middleware's receive time); return how many."""
         if self.wait_set is None:
             time.sleep(timeout_ns / 1e9)
             return 0
@@ -139,21 +140,20 @@ class Recorder:
         for sub, _ in self.subscriptions.values():
             wait_set.add_subscription(sub.handle)
         wait_set.wait(timeout_ns)
-        return sum(self._take_all(*self.subscriptions[pointer])
-                   for pointer in wait_set.get_ready_entities('subscription'))
-
-    def _take_all(self, sub, topic):
-        """Write every message waiting on one subscription; return how many."""
-        take, msg_type, write = sub.handle.take_message, sub.msg_type, self.writer.write
-        count = 0
-        last = self.last_time
-        while (taken := take(msg_type, True)) is not None:
-            data, info = taken
-            last = max(last, info['received_timestamp'])
-            write(topic, data, last, info['source_timestamp'])
-            count += 1
+        batch = []
+        for pointer in wait_set.get_ready_entities('subscription'):
+            sub, topic = self.subscriptions[pointer]
+            take, msg_type = sub.handle.take_message, sub.msg_type
+            while (taken := take(msg_type, True)) is not None:
+                data, info = taken
+                batch.append((info['received_timestamp'], topic, data, info['source_timestamp']))
+        batch.sort(key=lambda item: item[0])
+        write, last = self.writer.write, self.last_time
+        for received, topic, data, source in batch:
+            last = max(last, received)  # log times never decrease in the file
+            write(topic, data, last, source)
         self.last_time = last
-        return count
+        return len(batch)
 
     def record(self, stop, period_ns):
         """Record until a signal, discovering every period_ns; then drain."""

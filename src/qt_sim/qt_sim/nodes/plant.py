@@ -123,6 +123,8 @@ class Plant(Node):
         self.command_timeouts = 0
         self.rejected_commands = 0
         self.rejected_events = 0
+        self.stale_commands = 0
+        self.command_stamp = None  # [ns] stamp of the command held
         self.crash_logged = False
 
         self.odom_pub = wire.Publisher(self, Odometry, 'odom', qos.LOCKSTEP)
@@ -167,6 +169,8 @@ class Plant(Node):
 
     def advance(self):
         """Integrate one control step with the held command, then publish the new state."""
+        if not self.lockstep and self.command_stamp != self.stamp_ns:
+            self.stale_commands += 1
         for _ in range(self.substeps):
             self.model.step(self.dt, self.command)
         self.step += 1
@@ -283,6 +287,7 @@ class Plant(Node):
         msg.command_timeouts = self.command_timeouts
         msg.rejected_events = self.rejected_events
         msg.rejected_commands = self.rejected_commands
+        msg.stale_commands = self.stale_commands
         msg.rotor_loss_of_effectiveness = [float(v) for v in self.model.rotor_loss_of_effectiveness]
         msg.added_mass = float(self.model.payload[0])
         msg.wind.x, msg.wind.y, msg.wind.z = (float(v) for v in self.model.wind)
@@ -299,12 +304,12 @@ class Plant(Node):
                                     throttle_duration_sec=1.0)
             self.status_pub.publish(self.status(self.stamp_ns))
             return
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if not self.lockstep:
-            self.command = command
+            self.command, self.command_stamp = command, stamp
             return
         if not self.running:
             return
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if stamp != self.stamp_ns:
             return  # a duplicate or a late answer to an earlier step
         self.command = command
