@@ -152,6 +152,8 @@ def test_plant_rejects_an_invalid_event_and_counts_it(ros_node, start_node, even
     ('qt_control', 'controller', 'law', 'pid', "'linear_feedback'"),
     ('qt_control', 'allocator', 'descent_fraction', '1.5', '[0.0, 1.0]'),
     ('qt_planner', 'reference', 'period_steps', '0', '[1, 10000] steps'),
+    ('qt_control', 'allocator', 'moed', 'clip', "unknown parameter 'moed' (did you mean 'mode'?)"),
+    ('qt_observer', 'observer', 'vehicle', 'ardrone3', 'known vehicles: ardrone2'),
 ])
 def test_bad_parameter_exits_at_once_naming_it_and_its_range(start_node, package, executable,
                                                             parameter, value, accepted):

@@ -22,7 +22,7 @@ import time
 
 import rclpy
 import yaml
-from ament_index_python.packages import get_package_prefix, get_package_share_directory
+from ament_index_python.packages import get_package_prefix
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
@@ -32,7 +32,8 @@ from qt_common.node_main import DUMP_SIGNAL
 from qt_msgs.msg import SimEvent, SimStatus
 from qt_bringup.bag_recover import recover
 from qt_bringup.domains import DomainClaim
-from qt_bringup.scenario import NODES, node_parameters
+from qt_bringup.run_parameters import parameter_files, run_parameters
+from qt_bringup.scenario import NODES
 from qt_bringup.summary import summarize
 
 RECORDER = ('qt_bringup', 'recorder')
@@ -173,25 +174,10 @@ class Run:
         """One parameter file per node in ``<out>/params``; returns {node: [files]}."""
         params_dir = os.path.join(self.out_dir, 'params')
         os.makedirs(params_dir, exist_ok=True)
-        files = {}
-        parameters = node_parameters(self.scenario, self.realtime)
-        for node, extra in self.overrides.items():
-            if node not in parameters:
-                raise RunError(f'--set names node {node!r}, which this scenario does not run '
-                               f'(it runs {sorted(parameters)})')
-            parameters[node].update(extra)
+        parameters = run_parameters(self.scenario, self.overrides, self.realtime)
         self.scenario['duration'] = float(parameters['plant']['duration'])
-        if 'reference' in parameters and 'duration' not in self.overrides.get('reference', {}):
-            parameters['reference']['duration'] = self.scenario['duration']  # the plant's
-        for node, params in parameters.items():
-            params['use_sim_time'] = True
-            path = os.path.join(params_dir, f'{node}.yaml')
-            with open(path, 'w', encoding='utf-8') as stream:
-                yaml.safe_dump({node: {'ros__parameters': params}}, stream)
-            package, exe = NODES[node]
-            defaults = os.path.join(get_package_share_directory(package), 'config', f'{exe}.yaml')
-            files[node] = ([defaults] if os.path.isfile(defaults) else []) + [path]
-        return files
+        return {node: parameter_files(node, params, params_dir)
+                for node, params in parameters.items()}
 
     def node_environment(self, log_dir):
         """The environment of the run's processes: its ROS domain, unbuffered output."""

@@ -71,13 +71,16 @@ def run_scenario(args):
     scenario = load_scenario(args.scenario)
     if args.seed is not None:
         scenario['seed'] = args.seed
+    from qt_bringup.run_parameters import check_parameters, run_parameters
     overrides = parse_overrides(args.set or [])
     if args.out and os.path.exists(os.path.join(args.out, 'bag')):
         raise ScenarioError(f'{os.path.abspath(args.out)} already holds a run; '
                             f'choose another --out')
+    realtime = args.realtime or args.strict_realtime
+    check_parameters(run_parameters(scenario, overrides, realtime))
     out = os.path.abspath(args.out or default_out_dir(scenario['name']))
-    summary = Run(scenario, out, realtime=args.realtime or args.strict_realtime,
-                  overrides=overrides, strict_realtime=args.strict_realtime).execute()
+    summary = Run(scenario, out, realtime=realtime, overrides=overrides,
+                  strict_realtime=args.strict_realtime).execute()
     print('\n'.join(report_lines(summary)), file=sys.stderr)
     print(out)
     if summary['outcome'] == 'interrupted':

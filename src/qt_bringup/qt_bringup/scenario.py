@@ -103,16 +103,15 @@ def load_scenario(name_or_path):
 
 
 def node_parameters(scenario, realtime=False):
-    """{node: {parameter: value}} for every node the scenario starts.
-
-    Every node gets the common parameters; a node ignores those it does not declare.
-    """
-    common = {'vehicle': scenario['vehicle'], 'control_rate': scenario['control_rate']}
+    """{node: {parameter: value}} for every node the scenario starts: what the scenario's
+    fields mean for each node, then the node's section under ``nodes:``."""
+    vehicle, rate = scenario['vehicle'], scenario['control_rate']
+    lockstep = not realtime
     initial = scenario['initial_state']
     path = yaml.safe_dump(scenario['path']) if scenario['path'] else ''
     generated = {
-        'plant': {'duration': scenario['duration'], 'autostart': False,
-                  'lockstep': not realtime,
+        'plant': {'vehicle': vehicle, 'control_rate': rate, 'duration': scenario['duration'],
+                  'autostart': False, 'lockstep': lockstep,
                   'initial_position': [float(v) for v in initial.get('position', [0, 0, 0])],
                   'initial_yaw': float(initial.get('yaw', 0.0)),
                   'schedule': yaml.safe_dump(scenario['events']),
@@ -120,19 +119,19 @@ def node_parameters(scenario, realtime=False):
                   'seed': scenario['seed'],
                   'wind': yaml.safe_dump(scenario['wind']),
                   'sensors': yaml.safe_dump(scenario['sensors'])},
-        'reference': {'setpoints': [v for row in scenario['setpoints'] for v in row],
-                      'path': path, 'lockstep': not realtime,
-                      'duration': scenario['duration']},
-        'controller': {'lockstep': not realtime},
-        'allocator': {'lockstep': not realtime},
-        'observer': {'lockstep': not realtime},
-        'tracker': {'lockstep': not realtime},
-        'replanner': {'lockstep': not realtime, 'path': path},
+        'reference': {'control_rate': rate,
+                      'setpoints': [v for row in scenario['setpoints'] for v in row],
+                      'path': path, 'lockstep': lockstep, 'duration': scenario['duration']},
+        'controller': {'vehicle': vehicle, 'control_rate': rate, 'lockstep': lockstep},
+        'allocator': {'vehicle': vehicle, 'control_rate': rate, 'lockstep': lockstep},
+        'observer': {'vehicle': vehicle, 'control_rate': rate, 'lockstep': lockstep},
+        'tracker': {'lockstep': lockstep},
+        'replanner': {'control_rate': rate, 'lockstep': lockstep, 'path': path},
     }
     parameters = {}
     for node, overrides in scenario['nodes'].items():
-        params = dict(common)
-        params.update(generated[node])
+        params = dict(generated[node])
         params.update(overrides or {})
         parameters[node] = params
     return parameters
+

@@ -12,7 +12,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
 from qt_common.lockstep import spin_lean
-from qt_common.params import ParameterError
+from qt_common.params import ParameterError, check_overrides
 
 EXIT_BAD_PARAMETER = 2
 EXIT_FAILURE = 1
@@ -87,6 +87,7 @@ def run_node(node_class, args=None):
     status = 0
     try:
         node = node_class()
+        check_overrides(node)
         spin = getattr(node, 'spin_loop', spin_lean)
         spin(node, idle=getattr(node, 'on_idle', None),
              wait_timeout=getattr(node, 'wait_timeout', 0.01), stop=stop)
@@ -129,4 +130,5 @@ def main_for(node_class):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)
+    main.node_class = node_class  # for the bring-up's check of a run's parameters
     return main

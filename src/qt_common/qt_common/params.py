@@ -4,9 +4,13 @@ A value out of range, non-finite, of the wrong type or not among the choices is 
 at start-up :func:`declare` raises :class:`ParameterError` (the node's ``main`` reports it and
 exits with status 2); at run time the change is rejected with the same message.
 """
+import difflib
 import math
 
+import yaml
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+
+from qt_common.vehicle import load_vehicle
 
 
 class ParameterError(ValueError):
@@ -84,6 +88,30 @@ def declare(node, name, default, description, unit='', low=None, high=None, choi
     if isinstance(default, list) and default and isinstance(default[0], float):
         return [float(v) for v in value]
     return value
+
+
+def declare_vehicle(node):
+    """Declare ``vehicle`` (a name in qt_common/vehicles or a YAML path); return it loaded."""
+    name = declare(node, 'vehicle', 'ardrone2', 'vehicle parameter set: a name or a YAML path')
+    try:
+        return load_vehicle(name)
+    except (ValueError, OSError, TypeError, KeyError, yaml.YAMLError) as error:
+        raise ParameterError(f"{node.get_name()}: parameter 'vehicle' = {name!r}: {error}")
+
+
+def check_overrides(node):
+    """Refuse parameters given to ``node`` (parameter files, ``-p``) that it does not declare:
+    a typo must not fly with the default. Call once every parameter is declared."""
+    declared = set(node._parameters)  # rclpy keeps no public list of either
+    unknown = sorted(set(node._parameter_overrides) - declared)
+    if not unknown:
+        return
+    hints = []
+    for name in unknown:
+        close = difflib.get_close_matches(name, declared, n=1)
+        hints.append(f'{name!r}' + (f' (did you mean {close[0]!r}?)' if close else ''))
+    raise ParameterError(f'{node.get_name()}: unknown parameter{"s" if len(unknown) > 1 else ""} '
+                         f'{", ".join(hints)}; it declares {", ".join(sorted(declared))}')
 
 
 def _specs(node):

@@ -30,8 +30,7 @@ from rclpy.node import Node
 from qt_common import qos, wire
 from qt_common.conventions import MOTOR_COUNT
 from qt_common.node_main import main_for
-from qt_common.params import declare
-from qt_common.vehicle import load_vehicle
+from qt_common.params import declare, declare_vehicle
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
 from qt_common.conventions import stamp_to_ns
 from qt_common.state import state_from_odometry
@@ -46,8 +45,7 @@ class Allocator(LockstepNode, Node):
 
     def __init__(self):
         super().__init__('allocator')
-        vehicle = load_vehicle(declare(self, 'vehicle', 'ardrone2',
-                                       'vehicle parameter set: a name or a YAML path'))
+        vehicle = declare_vehicle(self)
         self.mode = declare(self, 'mode', 'clip', 'allocation mode', choices=MODES)
         self.hold_steps = declare(self, 'hold_steps', 50,
                                   'steps the last good command is held after a bad effort',

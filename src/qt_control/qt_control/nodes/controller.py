@@ -37,9 +37,8 @@ from qt_common.conventions import euler_from_quaternion, ns_to_stamp, quaternion
 from qt_common.conventions import stamp_to_ns
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
 from qt_common.node_main import main_for
-from qt_common.params import ParameterError, declare
+from qt_common.params import ParameterError, declare, declare_vehicle
 from qt_common.state import is_finite_state, reference_from_setpoint, state_from_odometry
-from qt_common.vehicle import load_vehicle
 from qt_control.law import ControlOutput, Override, Reference, supervised_reference
 from qt_control.laws import LAWS
 from qt_control.linear_feedback import LinearFeedbackGains
@@ -55,13 +54,12 @@ CAMERA_ROTATION = (0.0, -1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0)  # body <- op
 CAMERA_OFFSET = (0.0, 0.0, -0.02)            # [m] lens in base_link
 TARGET_HEIGHT = 0.10                         # [m] the AGV's chessboard top above the floor
 
-def make_law(node, name, vehicle, **extra):
-    """Build the law called ``name``, its gains declared as ``<name>.<field>`` parameters.
-
-    A gains field that is itself a dataclass (ibvs ``attitude``) keeps its default. ``extra``
-    goes to the law's constructor (the camera, for ibvs).
-    """
-    law_class, gains_class = LAWS[name]
+def declare_gains(node, name):
+    """Declare the gains of the law called ``name`` as ``<name>.<field>`` parameters; return
+    {field: value}. A gains field that is itself a dataclass (ibvs ``attitude``) keeps its
+    default. Every law's gains are declared, so that each preset is checked and a misspelt
+    gain is refused whichever law flies."""
+    _, gains_class = LAWS[name]
     defaults = gains_class()
     gains = {}
     for field in dataclasses.fields(gains_class):
@@ -78,6 +76,14 @@ def make_law(node, name, vehicle, **extra):
         else:
             gains[field.name] = declare(node, f'{name}.{field.name}', default,
                                         f'{name} gain {field.name}')
+    return gains
+
+
+def make_law(node, name, vehicle, **extra):
+    """Build the law called ``name`` from its declared gains (:func:`declare_gains`); ``extra``
+    goes to the law's constructor (the camera, for ibvs)."""
+    law_class, gains_class = LAWS[name]
+    gains = declare_gains(node, name)
     try:
         return law_class(vehicle, gains=gains_class(**gains), **extra)
     except ValueError as error:
@@ -136,8 +142,7 @@ class Controller(LockstepNode, Node):
 
     def __init__(self):
         super().__init__('controller')
-        vehicle = load_vehicle(declare(self, 'vehicle', 'ardrone2',
-                                       'vehicle parameter set: a name or a YAML path'))
+        vehicle = declare_vehicle(self)
         law_name = declare(self, 'law', 'linear_feedback', 'control law', choices=tuple(LAWS))
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         lockstep = declare(self, 'lockstep', True, 'wait for the inputs stamped t_k')
@@ -158,6 +163,9 @@ class Controller(LockstepNode, Node):
             inputs['track'] = StampedInput(track_period)
         else:
             self.law = make_law(self, law_name, vehicle)
+        for other in LAWS:
+            if other != law_name:
+                declare_gains(self, other)
         emergency = declare(self, 'emergency_law', 'thrust_direction',
                             'law for the supervisor\'s yaw-rate mode (a spinning vehicle)',
                             choices=('thrust_direction', 'nominal'))

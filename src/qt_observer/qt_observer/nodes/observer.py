@@ -63,9 +63,9 @@ from qt_common.conventions import MOTOR_COUNT, euler_from_quaternion, ns_to_stam
 from qt_common.conventions import quaternion_from_ros
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
 from qt_common.node_main import main_for
-from qt_common.params import ParameterError, declare
+from qt_common.params import ParameterError, declare, declare_vehicle
 from qt_common.state import is_finite_state, state_from_odometry
-from qt_common.vehicle import effectiveness_matrix, load_vehicle
+from qt_common.vehicle import effectiveness_matrix
 from qt_msgs.msg import (ControlEffort, DisturbanceEstimate, MotorCommand, RotorFaultEstimate,
                          SupervisorState, TrajectorySetpoint)
 from qt_observer import rotor_faults
@@ -163,8 +163,7 @@ class Observer(LockstepNode, Node):
 
     def __init__(self):
         super().__init__('observer')
-        vehicle = load_vehicle(declare(self, 'vehicle', 'ardrone2',
-                                       'vehicle parameter set: a name or a YAML path'))
+        vehicle = declare_vehicle(self)
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         lockstep = declare(self, 'lockstep', True, 'wait for the inputs of the step before')
         self.declare_input_timeout()

@@ -20,9 +20,8 @@ from qt_common import qos, wire
 from qt_common.conventions import BODY_FRAME, MOTOR_COUNT, ns_to_stamp, quaternion_to_ros
 from qt_common.lockstep import LOCKSTEP_TIMEOUT, step_period_ns
 from qt_common.node_main import main_for
-from qt_common.params import ParameterError, declare
+from qt_common.params import ParameterError, declare, declare_vehicle
 from qt_common.state import VehicleState, fill_odometry
-from qt_common.vehicle import load_vehicle
 from qt_msgs.msg import MotorCommand, SimEvent, SimStatus
 from qt_sim.camera import OPTICAL_FRAME, AgvModel, CameraModel, Renderer
 from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
@@ -37,8 +36,7 @@ class Plant(Node):
 
     def __init__(self):
         super().__init__('plant')
-        self.vehicle = load_vehicle(declare(
-            self, 'vehicle', 'ardrone2', 'vehicle parameter set: a name or a YAML path'))
+        self.vehicle = declare_vehicle(self)
         self.control_rate = declare(self, 'control_rate', 500.0,
                                     'rate of state publication and motor commands', 'Hz',
                                     10.0, 2000.0)

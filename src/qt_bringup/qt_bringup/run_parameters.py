@@ -1,0 +1,94 @@
+"""A run's node parameters, written as the nodes read them, and checked by the nodes themselves
+before any process starts.
+
+:func:`run_parameters` merges the scenario's (:func:`qt_bringup.scenario.node_parameters`) and
+the ``--set`` overrides. :func:`check_parameters` builds each node of the run once in this
+process, from its installed entry point, with its package defaults and these parameters and
+with discovery off, and refuses the run with the node's own message when the node refuses a
+value or is given a parameter it does not declare: the registry is what the nodes declare,
+there is no second list.
+"""
+import contextlib
+import os
+import tempfile
+from importlib.metadata import entry_points
+
+import rclpy
+import yaml
+from ament_index_python.packages import get_package_share_directory
+
+from qt_bringup.scenario import NODES, ScenarioError, node_parameters
+
+
+def run_parameters(scenario, overrides, realtime=False):
+    """{node: {parameter: value}}: the scenario's, then ``overrides`` ({node: {name: value}});
+    every node on simulated time; the reference ends where the plant does."""
+    parameters = node_parameters(scenario, realtime)
+    for node, extra in overrides.items():
+        if node not in parameters:
+            raise ScenarioError(f'--set names node {node!r}, which this scenario does not run '
+                                f'(it runs {", ".join(sorted(parameters))})')
+        parameters[node].update(extra)
+    if 'reference' in parameters and 'duration' not in overrides.get('reference', {}):
+        parameters['reference']['duration'] = parameters['plant']['duration']
+    for params in parameters.values():
+        params['use_sim_time'] = True
+    return parameters
+
+
+def parameter_files(node, params, directory):
+    """Write ``params`` of ``node`` into ``directory``; [package defaults, that file]."""
+    path = os.path.join(directory, f'{node}.yaml')
+    with open(path, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump({node: {'ros__parameters': params}}, stream)
+    package, exe = NODES[node]
+    defaults = os.path.join(get_package_share_directory(package), 'config', f'{exe}.yaml')
+    return ([defaults] if os.path.isfile(defaults) else []) + [path]
+
+
+def node_class(node):
+    """The rclpy Node class behind a node's installed executable."""
+    package, exe = NODES[node]
+    for entry in entry_points(group='console_scripts', name=exe):
+        if entry.value.startswith(f'{package}.'):
+            return entry.load().node_class
+    raise ScenarioError(f'node {node!r}: no executable {exe} of {package} is installed '
+                        f'(./qt setup builds the workspace)')
+
+
+@contextlib.contextmanager
+def _discovery_off():
+    previous = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'OFF'
+    try:
+        yield
+    finally:
+        if previous is None:
+            del os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
+        else:
+            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = previous
+
+
+def check_parameters(parameters):
+    """ScenarioError naming the node, the parameter and what it accepts, for the first value
+    a node of the run refuses or parameter it does not declare."""
+    from qt_common.params import check_overrides
+    with tempfile.TemporaryDirectory(prefix='qt-check-') as directory, _discovery_off():
+        for node, params in parameters.items():
+            cls = node_class(node)
+            arguments = ['--ros-args', '--log-level', 'fatal']
+            for path in parameter_files(node, params, directory):
+                arguments += ['--params-file', path]
+            rclpy.init(args=arguments)
+            built = None
+            try:
+                built = cls()
+                check_overrides(built)
+            except Exception as error:  # noqa: BLE001 - ParameterError, or a node's own bug
+                message = str(error) if type(error).__name__ == 'ParameterError' else \
+                    f'{node}: {type(error).__name__}: {error}'
+                raise ScenarioError(message) from None
+            finally:
+                if built is not None:
+                    built.destroy_node()
+                rclpy.try_shutdown()

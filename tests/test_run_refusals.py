@@ -1,0 +1,62 @@
+"""`qt run` refuses a bad scenario or --set before any process starts: exit 2, one line naming
+the field and what it accepts, nothing written. The checks are the nodes' own, run in the CLI
+(qt_bringup.run_parameters), so the nodes started by `ros2 run` refuse the same."""
+import os
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from conftest import ROOT
+
+LIBRARY = os.path.join(ROOT, 'src', 'qt_bringup', 'scenarios')
+
+
+def scenario_with(tmp_path, **changes):
+    """ch5_loe40_hover with top-level fields replaced; returns the file's path."""
+    with open(os.path.join(LIBRARY, 'ch5_loe40_hover.yaml'), encoding='utf-8') as stream:
+        data = yaml.safe_load(stream)
+    data.update(changes)
+    path = tmp_path / 'scenario.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+LOE = {'t': 4.5, 'kind': 'rotor_loss', 'rotor': 1, 'value': 0.4}
+NODES = {'plant': {}, 'reference': {}, 'controller': {'use_supervisor': True},
+         'observer': {}, 'allocator': {'use_observer': True}}
+CASES = {
+    'set_typo': ([], ['--set', 'allocator.moed=clip'], "unknown parameter 'moed' (did you mean "
+                                                       "'mode'?)"),
+    'set_range': ([], ['--set', 'plant.duration=-1'], "'duration' = -1"),
+    'set_choice': ([], ['--set', 'controller.law=pid'], "one of 'linear_feedback'"),
+    'set_node': ([], ['--set', 'tracker.preset=thesis'], "does not run (it runs allocator"),
+    'vehicle': ({'vehicle': 'ardrone3'}, [], 'known vehicles: ardrone2'),
+    'event_kind': ({'events': [dict(LOE, kind='rotor_lose')]}, [], 'kinds: rotor_loss'),
+    'event_rotor': ({'events': [dict(LOE, rotor=7)]}, [], 'rotor 7 does not exist (1..4)'),
+    'event_value': ({'events': [dict(LOE, value=1.4)]}, [], '1.4 is outside [0, 1]'),
+    'setpoints': ({'setpoints': [[0.0, 0.0, 1.5]]}, [], 'rows of (t, x, y, z, yaw)'),
+    'sensors': ({'sensors': {'imu': {'nosie': 1}}}, [], 'unknown fields nosie; allowed: '),
+    'wind': ({'wind': [{'kind': 'gust', 'speed': 3}]}, [], 'missing duration, start'),
+    'node_parameter': ({'nodes': dict(NODES, observer={'enabeld': False})}, [],
+                       "unknown parameter 'enabeld' (did you mean 'enabled'?)"),
+}
+
+
+@pytest.mark.parametrize('case', sorted(CASES))
+def test_refused_before_anything_starts(tmp_path, case):
+    """Given a bad field or --set, `qt run` exits 2 with one line that names it and what it
+    accepts, creates neither its --out directory nor a run in bags/, and starts no node."""
+    changes, arguments, expected = CASES[case]
+    scenario = scenario_with(tmp_path, **changes) if changes else 'ch5_loe40_hover'
+    out = tmp_path / 'run'
+    bags = set(os.listdir(os.path.join(ROOT, 'bags')))
+    result = subprocess.run([sys.executable, '-m', 'qt_bringup.cli', 'run', scenario,
+                             '--out', str(out), *arguments], cwd=ROOT, capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 2, result.stderr[-2000:]
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and expected in lines[0], result.stderr
+    assert not out.exists()
+    assert set(os.listdir(os.path.join(ROOT, 'bags'))) == bags
