@@ -102,5 +102,21 @@ def qt_run(*args, timeout=600):
     return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
 
 
+def pytest_addoption(parser):
+    parser.addoption('--opt-in', action='store_true',
+                     help='also run the tests marked opt_in (long: soak, many flights)')
+
+
 def pytest_configure(config):
     config.addinivalue_line('filterwarnings', 'ignore::DeprecationWarning:lark.*')
+    config.addinivalue_line('markers', 'opt_in: a long test (soak, many flights), run only with '
+                                       '--opt-in: `./qt test --opt-in -m opt_in`')
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption('--opt-in'):
+        return
+    skip = pytest.mark.skip(reason='opt-in (long): run with ./qt test --opt-in')
+    for item in items:
+        if 'opt_in' in item.keywords:
+            item.add_marker(skip)
