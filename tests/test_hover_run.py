@@ -12,6 +12,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from pathlib import Path
 
+from bag_checks import check_rosbag2_conventions
 from conftest import ROOT, qt_run
 from qt_bringup.bag_reader import read_raw
 
@@ -51,6 +52,13 @@ def test_every_recorded_topic_decodes_with_rosbags(hover):
     assert set(LOCKSTEP_TOPICS) | {'/clock', '/sim/status'} <= set(messages)
     for topic in LOCKSTEP_TOPICS:  # 10 s at 500 Hz, not one lost
         assert len(messages[topic]) == 5000, topic
+
+
+def test_the_bag_follows_rosbag2_conventions(hover):
+    """Given the run's bag, it passes the rosbag2 checks (the same as a recovered bag)."""
+    out, _ = hover
+    summary = json.loads((out / 'summary.json').read_text())
+    assert check_rosbag2_conventions(out / 'bag') == sum(summary['message_counts'].values())
 
 
 def test_hover_error_under_5_cm_after_5_s(hover):

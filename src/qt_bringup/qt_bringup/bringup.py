@@ -11,7 +11,8 @@ no recorder (for benchmarks); the wall time from START to finished is kept in
 A node that dies fails the run. Normally it also ends the flight at once; the nodes named in
 the environment variable ``QT_RUN_FLY_ON_DEATH`` (comma-separated, e.g. ``controller``, for
 tests of what the others do without it) instead have their death recorded in the summary's
-problems while the flight goes on to the scenario's duration.
+problems while the flight goes on to the scenario's duration. So has the recorder always: a
+bag it did not close is recovered when the run ends (``qt_bringup.bag_recover``).
 """
 import json
 import os
@@ -163,8 +164,10 @@ class Run:
         self.flight_wall_time = None  # [s] wall time from START to the plant's finished
         self.interrupted = False
         self.problems = []
-        self.fly_on_death = {name.strip() for name in
-                             os.environ.get('QT_RUN_FLY_ON_DEATH', '').split(',') if name.strip()}
+        # the recorder's death never ends a flight: its bag is recovered at the end
+        self.fly_on_death = {'recorder'} | {
+            name.strip() for name in os.environ.get('QT_RUN_FLY_ON_DEATH', '').split(',')
+            if name.strip()}
         self.reported_dead = set()
         self.domain_id = None  # the ROS domain of the run (set by execute)
 
@@ -358,9 +361,11 @@ class Run:
         if recorder is not None:
             status = recorder.stop(RECORDER_TIMEOUT)
             if status is None:
+                self.problems.append('the recorder did not stop: killed')
+            elif status != 0 and 'recorder' not in self.reported_dead:
+                self.problems.append(f'recorder exited with status {status}\n{recorder.tail()}')
+            if os.path.isdir(self.bag_dir) and \
+                    not os.path.isfile(os.path.join(self.bag_dir, 'metadata.yaml')):
                 count = recover(self.bag_dir)
-                self.problems.append(f'the recorder had to be killed; its bag was recovered '
-                                     f'with {count} messages')
-            elif status != 0:
-                self.problems.append(f'recorder exited with status {status}: the bag may be '
-                                     f'incomplete\n{recorder.tail()}')
+                self.problems.append(f'the bag was not closed by its recorder; recovered '
+                                     f'{count} messages, up to its last complete chunk')

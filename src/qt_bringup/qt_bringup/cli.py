@@ -6,6 +6,7 @@
                [--set NODE.PARAM=VALUE ...]
   scenarios             the scenario library, one line each
   bench [NAME]          benchmarks, JSON on stdout
+  bag recover BAG       rebuild a bag whose recorder died (index, metadata.yaml)
   report BAG [BAG ...] [--out DIR] [--after T]
                         markdown report (indices table, plots) of recorded runs
 """
@@ -88,6 +89,23 @@ def run_scenario(args):
     return 0 if summary['outcome'] == 'passed' else 1
 
 
+def run_bag(args):
+    """``qt bag recover BAG``: rebuild a bag whose recorder did not close it."""
+    from qt_bringup.bag_recover import recover
+    directory = args.bag
+    if os.path.isdir(os.path.join(directory, 'bag')):
+        directory = os.path.join(directory, 'bag')  # a run directory
+    if not os.path.isdir(directory):
+        raise ValueError(f'{args.bag}: no such bag or run directory')
+    try:
+        count = recover(directory)
+    except OSError as error:
+        print(f'qt bag recover: {error}', file=sys.stderr)
+        return 1
+    print(f'recovered {count} messages into {directory}')
+    return 0
+
+
 def run_report(args):
     from qt_bringup.report import resolve_run, write_report
     run_dir, _ = resolve_run(args.bags[0])
@@ -129,6 +147,12 @@ def main(argv=None):
     report.add_argument('--out', help='report directory (default: report/ next to the first run)')
     report.add_argument('--after', type=float, default=0.0,
                         help='indices count samples from this time on [s] (default 0)')
+    bag = sub.add_parser('bag', help='bag tools')
+    bag_commands = bag.add_subparsers(dest='bag_command', required=True)
+    recover = bag_commands.add_parser(
+        'recover', help='rebuild the index and metadata.yaml of a bag whose recorder died '
+                        '(every message up to the last complete chunk)')
+    recover.add_argument('bag', help='a bag directory or a run directory')
     sub.add_parser('help', help='this help')
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ['test']:
@@ -153,6 +177,8 @@ def main(argv=None):
             return run_benchmarks(args.name)
         if args.command == 'report':
             return run_report(args)
+        if args.command == 'bag':
+            return run_bag(args)
     except (ScenarioError, ValueError, DomainError) as error:
         print(f'qt {args.command}: {error}', file=sys.stderr)
         return 2
