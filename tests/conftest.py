@@ -102,6 +102,41 @@ def qt_run(*args, timeout=600):
     return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
 
 
+def pids_with(text):
+    """PIDs of the live processes whose command line contains ``text``."""
+    found = []
+    for pid in filter(str.isdigit, os.listdir('/proc')):
+        try:
+            with open(f'/proc/{pid}/cmdline', 'rb') as stream:
+                if text.encode() in stream.read():
+                    found.append(int(pid))
+        except OSError:
+            continue
+    return found
+
+
+def kill_node_when(run, marker, ready, timeout=300.0):
+    """Once ``ready()`` holds, SIGKILL the one process whose command line contains ``marker``
+    (a run's ``params/<node>.yaml``) while ``run`` (a `qt run` Popen) flies; return the run's
+    output. A run still going when the test fails is interrupted as a user would."""
+    import signal
+    import time
+    deadline = time.monotonic() + timeout
+    try:
+        while not ready():
+            assert run.poll() is None, run.communicate()[0][-3000:]
+            assert time.monotonic() < deadline, 'the run never got there'
+            time.sleep(0.02)
+        pids = pids_with(marker)
+        assert len(pids) == 1, pids
+        os.kill(pids[0], signal.SIGKILL)
+        return run.communicate(timeout=600)[0]
+    finally:
+        if run.poll() is None:
+            run.send_signal(signal.SIGINT)
+            run.communicate(timeout=60)
+
+
 def pytest_addoption(parser):
     parser.addoption('--opt-in', action='store_true',
                      help='also run the tests marked opt_in (long: soak, many flights)')

@@ -7,39 +7,17 @@ the silence on control/nominal while odom waits for its command, and land the ve
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 
 import numpy as np
 
-from conftest import ROOT, installed, spin_until
+from conftest import ROOT, kill_node_when, spin_until
 from qt_bringup.bag_reader import read_messages, stamps
 
 KILL_AT = 4.0       # [s] simulated: hover at 1 m is reached by then (take-off from rest)
 DURATION = 9.0      # [s] simulated: 1 m at 0.5 m/s with the flare takes about 2.6 s
 CONTROL_RATE = 500.0
-
-
-def controller_pids(domain):
-    """Pids of the installed controller executable running on ROS domain ``domain``."""
-    exe = installed('qt_control', 'controller')
-    pids = []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f'/proc/{entry}/cmdline', 'rb') as stream:
-                argv = stream.read().split(b'\0')
-            if exe.encode() not in argv[:2]:
-                continue
-            with open(f'/proc/{entry}/environ', 'rb') as stream:
-                environ = stream.read().split(b'\0')
-        except OSError:
-            continue
-        if f'ROS_DOMAIN_ID={domain}'.encode() in environ:
-            pids.append(int(entry))
-    return pids
 
 
 def test_killing_the_controller_in_flight_lands_the_vehicle(tmp_path, ros_node):
@@ -58,18 +36,8 @@ def test_killing_the_controller_in_flight_lands_the_vehicle(tmp_path, ros_node):
                             str(out), '--set', f'plant.duration={DURATION}'],
                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                            text=True)
-    try:
-        assert spin_until(executor, lambda: (status and status[-1].step / CONTROL_RATE >= KILL_AT)
-                          or run.poll() is not None, timeout=300.0)
-        assert run.poll() is None, run.communicate()[0][-3000:]
-        pids = controller_pids(os.environ['ROS_DOMAIN_ID'])
-        assert len(pids) == 1, pids
-        os.kill(pids[0], signal.SIGKILL)
-        output = run.communicate(timeout=600)[0]
-    finally:
-        if run.poll() is None:
-            run.send_signal(signal.SIGINT)
-            run.communicate(timeout=60)
+    output = kill_node_when(run, str(out / 'params' / 'controller.yaml'), lambda: (
+        spin_until(executor, lambda: status and status[-1].step / CONTROL_RATE >= KILL_AT, 0.05)))
     summary = json.loads((out / 'summary.json').read_text())
     assert any('controller died' in p for p in summary['problems']), (summary, output[-3000:])
     assert summary['crashed'] is False, summary

@@ -1,33 +1,17 @@
 """What the rest of the graph does when a node dies in flight (the death matrix of
 docs/ARCHITECTURE.md), read from the bag; one module-scoped flight per row."""
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
 from bag_checks import check_rosbag2_conventions
-from conftest import ROOT
+from conftest import ROOT, kill_node_when
 from qt_bringup.bag_reader import read_messages, stamps
 
 DURATION = 6.0   # [s] simulated
 KILL_AT = 3.0    # [s] simulated
-
-
-def pids_with(text):
-    """PIDs of the live processes whose command line contains ``text``."""
-    found = []
-    for pid in filter(str.isdigit, os.listdir('/proc')):
-        try:
-            with open(f'/proc/{pid}/cmdline', 'rb') as stream:
-                if text.encode() in stream.read():
-                    found.append(int(pid))
-        except OSError:
-            continue
-    return found
 
 
 def fly_and_kill(out, node, kill_at=KILL_AT, duration=DURATION):
@@ -36,23 +20,10 @@ def fly_and_kill(out, node, kill_at=KILL_AT, duration=DURATION):
     run = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'run', 'hover', '--out',
                             str(out), '--set', f'plant.duration={duration}'], cwd=ROOT,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    marker = str(out / 'params' / f'{node}.yaml')
-    deadline = time.monotonic() + 300
-    try:
-        while time.monotonic() < deadline and run.poll() is None:
-            mcap = out / 'bag' / 'bag_0.mcap'
-            # 500 Hz odom of ~0.7 kB each: the bag passes kill_at beyond this size
-            if mcap.exists() and mcap.stat().st_size > kill_at * 500 * 1400:
-                break
-            time.sleep(0.05)
-        pids = pids_with(marker)
-        assert len(pids) == 1, (pids, run.poll())
-        os.kill(pids[0], signal.SIGKILL)
-        output = run.communicate(timeout=600)[0]
-    finally:
-        if run.poll() is None:
-            run.send_signal(signal.SIGINT)
-            run.communicate(timeout=60)
+    mcap = out / 'bag' / 'bag_0.mcap'
+    # odom, imu and the chain's messages: about 1.4 kB per step at 500 Hz
+    output = kill_node_when(run, str(out / 'params' / f'{node}.yaml'), lambda: (
+        mcap.exists() and mcap.stat().st_size > kill_at * 500 * 1400))
     return run.returncode, output
 
 

@@ -13,7 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 from pathlib import Path
 
 from bag_checks import check_rosbag2_conventions
-from conftest import ROOT, qt_run
+from conftest import ROOT, pids_with, qt_run
 from qt_bringup.bag_reader import read_raw
 
 LOCKSTEP_TOPICS = ('/odom', '/imu', '/reference', '/control/nominal', '/motors/command')
@@ -101,19 +101,6 @@ def test_two_runs_at_once_give_the_bytes_of_a_solo_run(hover, tmp_path):
     assert len(domains) == 2 and int(os.environ['ROS_DOMAIN_ID']) not in domains
 
 
-def processes_mentioning(text):
-    """PIDs of live processes whose command line contains ``text``."""
-    found = []
-    for pid in filter(str.isdigit, os.listdir('/proc')):
-        try:
-            with open(f'/proc/{pid}/cmdline', 'rb') as stream:
-                if text.encode() in stream.read():
-                    found.append(int(pid))
-        except (FileNotFoundError, ProcessLookupError, PermissionError):
-            continue
-    return found
-
-
 def test_sigint_mid_flight_leaves_a_bag_and_no_process(tmp_path):
     """Given a run in flight, when `qt run` gets SIGINT, then it exits 130, the bag opens and
     every node process is gone."""
@@ -132,4 +119,4 @@ def test_sigint_mid_flight_leaves_a_bag_and_no_process(tmp_path):
     assert json.loads((out / 'summary.json').read_text())['outcome'] == 'interrupted'
     messages = decoded_bag(out / 'bag')
     assert 0 < len(messages['/odom']) < 5000
-    assert processes_mentioning(str(out)) == []
+    assert pids_with(str(out)) == []

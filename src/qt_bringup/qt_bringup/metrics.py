@@ -140,7 +140,7 @@ def tracking_signals(messages):
     N x 3, 'reference_yaw' N, 'error' N x 4 (x, y, z, wrapped yaw)}: each state sample of
     /sim/ground_truth (or /odom) against the /reference sample in force at its stamp.
     """
-    from qt_bringup.bag_reader import odometry_positions, setpoint_positions, stamps
+    from qt_bringup.bag_reader import odometry_positions, setpoint_positions
     topic = '/sim/ground_truth' if messages.get('/sim/ground_truth') else '/odom'
     odometry, setpoints = messages.get(topic, []), messages.get('/reference', [])
     if not odometry or not setpoints:

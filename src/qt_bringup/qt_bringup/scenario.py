@@ -72,7 +72,6 @@ def load_scenario(name_or_path):
     try:
         scenario = {
             'name': os.path.splitext(os.path.basename(path))[0],
-            'path': os.path.abspath(path),
             'description': str(data.get('description', '')),
             'duration': float(_number(data, 'duration', 10.0, 0.01, 1e5)),
             'seed': int(_number(data, 'seed', 0, 0, 2 ** 31 - 1)),
