@@ -94,7 +94,7 @@ def test_controller_obeys_the_supervisor_override_of_the_step_before(
     node.create_subscription(ControlEffort, 'control/nominal', answers.append, qos.LOCKSTEP)
     odom_pub = node.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
     ref_pub = node.create_publisher(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
-    sup_pub = node.create_publisher(SupervisorState, 'supervisor/state', qos.LOCKSTEP)
+    sup_pub = node.create_publisher(SupervisorState, 'supervisor/state', qos.LIVELY)
     start_node('qt_control', 'controller', '-p', 'use_supervisor:=true')
     assert spin_until(executor, lambda: odom_pub.get_subscription_count() and
                       ref_pub.get_subscription_count() and sup_pub.get_subscription_count())

@@ -69,8 +69,9 @@ def replay(bag_dir, command, inputs, output, trigger='/odom', timeout=10.0, env=
     answers = []
     subscription = node.create_subscription(output_type, output, lambda _: None, qos.LOCKSTEP,
                                             raw=True)
+    # LIVELY offers the liveliness lease the lively inputs ask for; the others accept it
     publishers = {topic: node.create_publisher(message_class(type_name), topic,
-                                               qos.CLOCK if topic == '/clock' else qos.LOCKSTEP)
+                                               qos.CLOCK if topic == '/clock' else qos.LIVELY)
                   for topic, (type_name, _) in recorded.items() if topic != output}
     wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
 

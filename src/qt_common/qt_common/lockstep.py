@@ -10,6 +10,7 @@ import collections
 import time
 
 from rclpy import _rclpy_pybind11 as _rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
 
 from qt_common import wire
 from qt_common.conventions import stamp_to_ns
@@ -255,11 +256,32 @@ class LockstepNode:
             self, msg_class, topic, self.on_trigger, profile, **kwargs)
 
     def subscribe_input(self, name, msg_class, topic, profile):
-        """Subscribe the input ``name`` of ``self.sync`` to :meth:`on_input`."""
+        """Subscribe the input ``name`` of ``self.sync`` to :meth:`on_input`. With a profile
+        that has a liveliness lease (qos.LIVELY), a publisher that was alive and is reported
+        lost takes the input out of the step (:meth:`input_lost`)."""
         if not hasattr(self, '_input_subscriptions'):
             self._input_subscriptions = {}
+        kwargs = {}
+        if profile.liveliness_lease_duration.nanoseconds > 0:  # 0: the default, no lease
+            kwargs['event_callbacks'] = SubscriptionEventCallbacks(
+                liveliness=lambda info: self._on_input_liveliness(name, info))
         self._input_subscriptions[name] = wire.create_subscription(
-            self, msg_class, topic, lambda msg: self.on_input(name, msg), profile)
+            self, msg_class, topic, lambda msg: self.on_input(name, msg), profile, **kwargs)
+
+    def _on_input_liveliness(self, name, info):
+        alive = getattr(self, '_inputs_seen_alive', set())
+        self._inputs_seen_alive = alive
+        if info.alive_count > 0:
+            alive.add(name)
+        elif name in alive and name in self.sync.inputs:
+            self.input_lost(name)
+
+    def input_lost(self, name):
+        """The publisher of input ``name`` is gone: steps go on without it from now on."""
+        self.get_logger().error(f'{name}: its publisher is lost (liveliness): going on '
+                                f'without it')
+        del self.sync.inputs[name]
+        self.compute()
 
     def wanted_subscriptions(self):
         """What :func:`spin_lean` waits on now: the inputs the oldest pending step still lacks,

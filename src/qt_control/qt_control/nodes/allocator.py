@@ -96,8 +96,8 @@ class Allocator(LockstepNode, Node):
                                                           qos.LOCKSTEP)
         if self.use_observer:
             self.subscribe_input('compensation', ControlEffort, 'control/compensation',
-                                 qos.LOCKSTEP)
-            self.subscribe_input('supervisor', SupervisorState, 'supervisor/state', qos.LOCKSTEP)
+                                 qos.LIVELY)
+            self.subscribe_input('supervisor', SupervisorState, 'supervisor/state', qos.LIVELY)
         self.get_logger().info(f'mode {self.mode} for {vehicle.name}'
                                f'{", with the observer" if self.use_observer else ""}')
 
@@ -123,6 +123,16 @@ class Allocator(LockstepNode, Node):
         pending = self.pending
         while pending and next(iter(pending)) <= stamp:
             pending.popitem(last=False)
+
+    def input_lost(self, name):
+        """The observer is gone: allocate u_n alone, with every rotor taken as sound."""
+        for gone in ('compensation', 'supervisor'):
+            if gone in self.sync.inputs:
+                super().input_lost(gone)
+        if self.effectiveness != (1.0,) * MOTOR_COUNT:
+            self.effectiveness = (1.0,) * MOTOR_COUNT
+            self.allocator = MotorAllocator(self.vehicle)
+            self.get_logger().error('observer lost: allocating with every rotor sound')
 
     # -- controller death ------------------------------------------------------------------
     def wanted_subscriptions(self):

@@ -181,7 +181,7 @@ class Controller(LockstepNode, Node):
         self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
         self.subscribe_input('reference', TrajectorySetpoint, 'reference', qos.LOCKSTEP)
         if self.use_supervisor:
-            self.subscribe_input('supervisor', SupervisorState, 'supervisor/state', qos.LOCKSTEP)
+            self.subscribe_input('supervisor', SupervisorState, 'supervisor/state', qos.LIVELY)
         if self.uses_track:
             self.subscribe_input('track', TargetTrack, 'target/track', qos.LOCKSTEP)
         self.get_logger().info(f'law {law_name} for {vehicle.name} (yaw-rate mode: '

@@ -206,12 +206,12 @@ class Observer(LockstepNode, Node):
         self.fault = self.faults.estimate
         self.invalid_steps = 0
         self.started = False  # the UDE has seen its first state
-        self.comp_pub = wire.Publisher(self, ControlEffort, 'control/compensation', qos.LOCKSTEP)
+        self.comp_pub = wire.Publisher(self, ControlEffort, 'control/compensation', qos.LIVELY)
         self.dist_pub = wire.Publisher(self, DisturbanceEstimate, 'observer/disturbance',
                                        qos.LOCKSTEP)
         self.fault_pub = wire.Publisher(self, RotorFaultEstimate, 'observer/rotor_faults',
                                         qos.LOCKSTEP)
-        self.state_pub = wire.Publisher(self, SupervisorState, 'supervisor/state', qos.LOCKSTEP)
+        self.state_pub = wire.Publisher(self, SupervisorState, 'supervisor/state', qos.LIVELY)
         self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
         self.subscribe_input('command', MotorCommand, 'motors/command', qos.LOCKSTEP)
         self.subscribe_input('nominal', ControlEffort, 'control/nominal', qos.LOCKSTEP)
