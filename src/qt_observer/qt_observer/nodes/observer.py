@@ -214,7 +214,7 @@ class Observer(LockstepNode, Node):
         self.state_pub = wire.Publisher(self, SupervisorState, 'supervisor/state', qos.LIVELY)
         self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
         self.subscribe_input('command', MotorCommand, 'motors/command', qos.LOCKSTEP)
-        self.subscribe_input('nominal', ControlEffort, 'control/nominal', qos.LOCKSTEP)
+        self.subscribe_input('nominal', ControlEffort, 'control/nominal', qos.LIVELY)
         self.subscribe_input('reference', TrajectorySetpoint, 'reference', qos.LOCKSTEP)
         self.get_logger().info(f'UDE + rotor faults + supervisor for {vehicle.name}, '
                                f'epsilon_m {self.supervisor.loe_threshold:.2f}, '
