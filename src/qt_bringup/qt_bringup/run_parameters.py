@@ -86,7 +86,7 @@ def check_parameters(parameters):
                 check_overrides(built)
             except Exception as error:  # noqa: BLE001 - ParameterError, or a node's own bug
                 message = str(error) if type(error).__name__ == 'ParameterError' else \
-                    f'{node}: {type(error).__name__}: {error}'
+                    f'{node} failed to start: {type(error).__name__}: {error}'
                 raise ScenarioError(message) from None
             finally:
                 if built is not None:
