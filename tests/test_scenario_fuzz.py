@@ -43,7 +43,8 @@ def dump(tmp_path_factory, data):
     return str(path)
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=300, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
 @given(SCENARIO)
 def test_loading_refuses_or_accepts(tmp_path_factory, data):
     """Given any structure, loading it gives a scenario with every field or a ScenarioError."""
@@ -56,7 +57,8 @@ def test_loading_refuses_or_accepts(tmp_path_factory, data):
     assert math.isfinite(scenario['duration'])
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=40, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
 @given(SCENARIO)
 def test_the_nodes_refuse_or_accept(tmp_path_factory, data):
     """Given any structure that loads, the nodes' own checks (run_parameters.check_parameters)

@@ -30,7 +30,9 @@ EXAMPLES = 40  # per type; a publisher's payloads stay fresh (zeroed) below its 
 _INTEGERS = {'int8': 8, 'int16': 16, 'int32': 32, 'int64': 64}
 _FLOATS = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
     [0.0, -0.0, 1e308, -1e308, 5e-324, math.nan, math.inf, -math.inf])
-_TEXT = st.text(st.characters(blacklist_characters='\x00'), max_size=40) | st.sampled_from(
+# any text rclpy takes: no NUL (C strings end there), no lone surrogate (not UTF-8)
+_TEXT = st.text(st.characters(blacklist_characters='\x00', blacklist_categories=('Cs',)),
+                max_size=40) | st.sampled_from(
     ['', 'map', 'base_link', 'x' * 300])
 
 
@@ -127,7 +129,7 @@ def test_codec_bytes_equal_fast_dds_bytes(loopback, msg_class):
     the same bytes."""
     codec = codec_for(msg_class)
 
-    @settings(max_examples=EXAMPLES, deadline=None,
+    @settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
     @given(message_strategy(msg_class))
     def check(msg):
