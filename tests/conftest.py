@@ -77,8 +77,10 @@ def spin_until(executor, condition, timeout=20.0):
     return condition()
 
 
-def qt_run(*args, timeout=600):
-    """Run `qt run ...` (the bring-up CLI) to completion; returns the CompletedProcess.
+def qt_run(*args, timeout=600, env=None, own_domain=False):
+    """Run `qt run ...` (the bring-up CLI) to completion, with ``env`` added to the
+    environment (``own_domain``: without the suite's ROS_DOMAIN_ID, so that the run claims a
+    domain of its own); returns the CompletedProcess.
 
     Past ``timeout`` [s] the run is interrupted as a user would (SIGINT: the CLI stops its
     nodes, which run in their own sessions, so none is left to disturb the next run), then
@@ -88,8 +90,11 @@ def qt_run(*args, timeout=600):
     import subprocess
     import sys
     command = [sys.executable, '-m', 'qt_bringup.cli', 'run', *args]
+    environment = dict(os.environ, **(env or {}))
+    if own_domain:
+        del environment['ROS_DOMAIN_ID']
     with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          cwd=ROOT) as process:
+                          cwd=ROOT, env=environment) as process:
         try:
             stdout, stderr = process.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -100,6 +105,15 @@ def qt_run(*args, timeout=600):
                 process.kill()
             raise
     return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
+
+
+def qt_runs(*runs, parallel=2):
+    """Several `qt run`s (each an argument tuple), ``parallel`` at a time, each on a ROS
+    domain of its own: lockstep makes their bags what they would be alone, and two graphs at
+    once use the two cores better than one. Returns their CompletedProcesses in order."""
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=parallel) as pool:
+        return list(pool.map(lambda args: qt_run(*args, own_domain=True), runs))
 
 
 def pids_with(text):

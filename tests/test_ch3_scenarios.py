@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import CLEAR_MARGIN, qt_run
+from conftest import CLEAR_MARGIN, qt_runs
 from qt_bringup.bag_reader import read_messages, stamps
 from qt_bringup.metrics import euler_from_quaternions, metrics_from_messages, tracking_signals
 from qt_control.hyperbolic import HyperbolicGains
@@ -22,34 +22,43 @@ FIRST_LAP = 2 * math.pi  # [s] the circle's period at omega = 1 rad/s (the path 
 T_BAR = 5.0              # [s] finite_time.convergence_time of the preset
 
 
-def run(tmp_path_factory, scenario):
-    """Run ``scenario`` once; returns (summary, decoded messages).
+def run(tmp_path_factory, *scenarios):
+    """Run each of ``scenarios`` once (two at a time); returns [(summary, decoded messages)].
 
     A run that broke lockstep (the allocator's controlled descent replaced a silent
     controller, a node went on without an input: wall-clock timeouts on a loaded machine) does
     not show the law: its summary lists the problem and the run fails here, with that reason,
     rather than in a comparison of millimetre indices.
     """
-    out = tmp_path_factory.mktemp(scenario) / 'run'
-    result = qt_run(scenario, '--out', str(out))
-    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
-    summary = json.loads((out / 'summary.json').read_text())
-    return summary, read_messages(out / 'bag', TOPICS)
+    outs = [tmp_path_factory.mktemp(scenario) / 'run' for scenario in scenarios]
+    results = qt_runs(*[(scenario, '--out', str(out)) for scenario, out in zip(scenarios, outs)])
+    runs = []
+    for out, result in zip(outs, results):
+        assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+        summary = json.loads((out / 'summary.json').read_text())
+        runs.append((summary, read_messages(out / 'bag', TOPICS)))
+    return runs
 
 
 @pytest.fixture(scope='module')
 def setpoint_runs(tmp_path_factory):
-    return {law: run(tmp_path_factory, f'ch3_setpoints_{law}') for law in SETPOINT_LAWS}
+    runs = run(tmp_path_factory, *[f'ch3_setpoints_{law}' for law in SETPOINT_LAWS])
+    return dict(zip(SETPOINT_LAWS, runs))
 
 
 @pytest.fixture(scope='module')
-def circle_run(tmp_path_factory):
-    return run(tmp_path_factory, 'ch3_quat_circle')
+def path_runs(tmp_path_factory):
+    return run(tmp_path_factory, 'ch3_quat_circle', 'ch3_finite_time')
 
 
 @pytest.fixture(scope='module')
-def finite_time_run(tmp_path_factory):
-    return run(tmp_path_factory, 'ch3_finite_time')
+def circle_run(path_runs):
+    return path_runs[0]
+
+
+@pytest.fixture(scope='module')
+def finite_time_run(path_runs):
+    return path_runs[1]
 
 
 def z_indices(messages):

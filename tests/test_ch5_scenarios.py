@@ -8,23 +8,29 @@ import json
 import numpy as np
 import pytest
 
-from conftest import qt_run
-from qt_bringup.bag_reader import odometry_positions, position_errors, read_messages, stamps
+from conftest import qt_run, qt_runs
+from qt_bringup.bag_reader import odometry_positions, position_errors, read_messages, read_raw
+from qt_bringup.bag_reader import stamps
+from qt_bringup.summary import GRID_TOPICS
 
 EVENT = 4.5      # [s] payload or fault of the hover scenarios
 RECOVERY = 3.0   # [s] after the event, the error must be back under 0.1 m
 
 
-def run(tmp_path_factory, scenario, *overrides, passes=True):
-    """(run dir, summary) of ``scenario`` with ``--set`` ``overrides``; ``passes``: the
-    exit status says the scenario's success criteria passed (False: that they failed)."""
-    out = tmp_path_factory.mktemp(scenario) / 'run'
-    arguments = ['--out', str(out)]
-    for override in overrides:
-        arguments += ['--set', override]
-    result = qt_run(scenario, *arguments)
-    assert (result.returncode == 0) == passes, result.stderr[-3000:]
-    return out, json.loads((out / 'summary.json').read_text())
+def run(tmp_path_factory, *runs):
+    """[(run dir, summary)] of ``runs``, each (scenario, [--set overrides], passes), two at a
+    time; ``passes``: the exit status says the scenario's success criteria passed (False:
+    that they failed)."""
+    outs, arguments = [], []
+    for scenario, overrides, _ in runs:
+        outs.append(tmp_path_factory.mktemp(scenario) / 'run')
+        arguments.append((scenario, '--out', str(outs[-1]),
+                          *[word for o in overrides for word in ('--set', o)]))
+    results = []
+    for out, result, (_, _, passes) in zip(outs, qt_runs(*arguments), runs):
+        assert (result.returncode == 0) == passes, result.stderr[-3000:]
+        results.append((out, json.loads((out / 'summary.json').read_text())))
+    return results
 
 
 def errors(out):
@@ -36,12 +42,11 @@ def errors(out):
 @pytest.fixture(scope='module')
 def hover_runs(tmp_path_factory):
     """{(scenario, observer on): (run dir, summary)} of the payload and the LoE 40 % hover."""
-    runs = {}
-    for scenario in ('ch5_mass_hover', 'ch5_loe40_hover'):
-        for enabled in (True, False):
-            runs[scenario, enabled] = run(tmp_path_factory, scenario,
-                                          f'observer.enabled={str(enabled).lower()}')
-    return runs
+    keys = [(scenario, enabled) for scenario in ('ch5_mass_hover', 'ch5_loe40_hover')
+            for enabled in (True, False)]
+    return dict(zip(keys, run(tmp_path_factory, *[
+        (scenario, [f'observer.enabled={str(enabled).lower()}'], True)
+        for scenario, enabled in keys])))
 
 
 @pytest.mark.parametrize('scenario', ['ch5_mass_hover', 'ch5_loe40_hover'])
@@ -58,6 +63,22 @@ def test_observer_recovers_the_hover_within_3_s_and_loses_less_altitude(hover_ru
     lost_on = on['disturbance_response']['max_altitude_loss']
     lost_off = off['disturbance_response']['max_altitude_loss']
     assert lost_on < lost_off, (lost_on, lost_off)
+
+
+def test_the_typed_message_path_gives_the_same_bytes(hover_runs, tmp_path_factory):
+    """Given ch5_loe40_hover with the observer, flown again with every node on rclpy's typed
+    messages (QT_MESSAGE_PATH=typed), then every lockstep topic holds the same bytes as on the
+    codecs: supervisor, fault estimates and compensation included, whose strings change."""
+    out, _ = hover_runs['ch5_loe40_hover', True]
+    typed = tmp_path_factory.mktemp('typed') / 'run'
+    result = qt_run('ch5_loe40_hover', '--out', str(typed), '--set', 'observer.enabled=true',
+                    env={'QT_MESSAGE_PATH': 'typed'})
+    assert result.returncode == 0, result.stderr[-3000:]
+    topics = [t for t in GRID_TOPICS if t not in ('/target/odom', '/camera/image_raw')]
+    codec, rclpy_typed = read_raw(out / 'bag', topics), read_raw(typed / 'bag', topics)
+    assert set(codec) == set(rclpy_typed) and len(codec) == len(topics)
+    for topic in topics:
+        assert codec[topic] == rclpy_typed[topic], topic
 
 
 def test_loss_of_effectiveness_is_applied_at_its_time(hover_runs):
@@ -89,7 +110,7 @@ def test_linear_feedback_alone_degrades_as_the_thesis_describes(hover_runs):
 
 @pytest.fixture(scope='module')
 def transit(tmp_path_factory):
-    out, summary = run(tmp_path_factory, 'ch5_loe30_transit')
+    ((out, summary),) = run(tmp_path_factory, ('ch5_loe30_transit', [], True))
     faults = read_messages(out / 'bag', ['/observer/rotor_faults'])['/observer/rotor_faults']
     return out, summary, faults
 
@@ -150,13 +171,14 @@ def modes(out):
 def emergency_runs(tmp_path_factory):
     """{name: (run dir, summary)}: the 60 % fault with the architecture, with clip instead of
     its QP and with the plain linear feedback, and the 50 % fault with its safe zone."""
-    return {
-        'loe60': run(tmp_path_factory, 'ch5_loe60_emergency'),
-        'loe60_clip': run(tmp_path_factory, 'ch5_loe60_emergency', 'allocator.mode=clip'),
-        'loe60_plain': run(tmp_path_factory, 'ch5_loe60_emergency', 'observer.enabled=false',
-                           'observer.supervise=false', passes=False),
-        'loe50': run(tmp_path_factory, 'ch5_loe50_safe_zone'),
+    runs = {
+        'loe60': ('ch5_loe60_emergency', [], True),
+        'loe60_clip': ('ch5_loe60_emergency', ['allocator.mode=clip'], True),
+        'loe60_plain': ('ch5_loe60_emergency', ['observer.enabled=false',
+                                                'observer.supervise=false'], False),
+        'loe50': ('ch5_loe50_safe_zone', [], True),
     }
+    return dict(zip(runs, run(tmp_path_factory, *runs.values())))
 
 
 def test_critical_fault_enters_the_emergency_mode_within_half_a_second(emergency_runs):

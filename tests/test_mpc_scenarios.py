@@ -18,7 +18,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import qt_run
+from conftest import qt_runs
 from qt_bringup.bag_reader import odometry_positions, position_errors, read_messages
 from qt_bringup.scenario import load_scenario
 from qt_planner.paths import path_from_config
@@ -29,20 +29,23 @@ DURATION = HELIX_SCENARIO['duration']  # [s] 61
 HOLD = (1.5, 0.0, 0.5)  # [m] the hold position of section 4.1.1, the path's first point
 
 
-def run(tmp_path_factory, name, *args):
-    out = tmp_path_factory.mktemp(name) / 'run'
-    result = qt_run(name, '--out', str(out), *args)
-    assert result.returncode == 0, result.stderr[-3000:]
-    summary = json.loads((out / 'summary.json').read_text())
-    assert summary['crashed'] is False and summary['command_timeouts'] == 0, summary
-    return out
+def run(tmp_path_factory, name, *settings):
+    """The run directories of ``name`` flown with each --set of ``settings`` (None: none),
+    two at a time; each must pass without a crash or a lockstep timeout."""
+    outs = [tmp_path_factory.mktemp(name) / 'run' for _ in settings]
+    results = qt_runs(*[(name, '--out', str(out)) + (('--set', setting) if setting else ())
+                        for out, setting in zip(outs, settings)])
+    for out, result in zip(outs, results):
+        assert result.returncode == 0, result.stderr[-3000:]
+        summary = json.loads((out / 'summary.json').read_text())
+        assert summary['crashed'] is False and summary['command_timeouts'] == 0, summary
+    return outs
 
 
 @pytest.fixture(scope='module')
 def helix_runs(tmp_path_factory):
-    return {enabled: run(tmp_path_factory, 'ch4_mpc_helix',
-                         '--set', f'observer.enabled={str(enabled).lower()}')
-            for enabled in (True, False)}
+    return dict(zip((True, False), run(tmp_path_factory, 'ch4_mpc_helix',
+                                       'observer.enabled=true', 'observer.enabled=false')))
 
 
 def helix_errors(out):
@@ -108,7 +111,7 @@ def test_observer_makes_the_helix_tracking_rmse_smaller(helix_runs):
 
 @pytest.fixture(scope='module')
 def follow_run(tmp_path_factory):
-    return run(tmp_path_factory, 'mpc_follow_target')
+    return run(tmp_path_factory, 'mpc_follow_target', None)[0]
 
 
 def test_moving_target_is_kept_within_half_a_metre(follow_run):

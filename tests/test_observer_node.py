@@ -59,7 +59,7 @@ class Probe:
             node.create_subscription(kind, topic, self.answers[name].append, qos.LOCKSTEP)
         self.odom = node.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
         self.command = node.create_publisher(MotorCommand, 'motors/command', qos.LOCKSTEP)
-        self.nominal = node.create_publisher(ControlEffort, 'control/nominal', qos.LOCKSTEP)
+        self.nominal = node.create_publisher(ControlEffort, 'control/nominal', qos.LIVELY)
         self.reference = node.create_publisher(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
 
     def connected(self):

@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import qt_run
+from conftest import qt_runs
 from qt_bringup.bag_reader import position_errors, read_messages
 
 SETTLED = 5.0  # [s] after take-off, when the comparison starts
@@ -20,14 +20,14 @@ def hover_rmse(out):
 
 @pytest.fixture(scope='module')
 def wind_runs(tmp_path_factory):
-    runs = {}
-    for enabled in (True, False):
-        out = tmp_path_factory.mktemp(f'wind_{enabled}') / 'run'
-        result = qt_run('ch5_wind_hover', '--out', str(out),
-                        '--set', f'observer.enabled={str(enabled).lower()}')
+    outs = {enabled: tmp_path_factory.mktemp(f'wind_{enabled}') / 'run'
+            for enabled in (True, False)}
+    results = qt_runs(*[('ch5_wind_hover', '--out', str(out),
+                         '--set', f'observer.enabled={str(enabled).lower()}')
+                        for enabled, out in outs.items()])
+    for result in results:
         assert result.returncode == 0, result.stderr[-3000:]
-        runs[enabled] = out
-    return runs
+    return outs
 
 
 def test_observer_halves_the_hover_error_in_wind(wind_runs):

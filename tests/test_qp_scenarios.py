@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import CLEAR_MARGIN, qt_run
+from conftest import CLEAR_MARGIN, qt_runs
 from qt_bringup.bag_reader import read_messages, stamps
 from qt_bringup.metrics import metrics_from_messages, tracking_signals
 from qt_common.vehicle import load_vehicle
@@ -46,10 +46,13 @@ TOPICS = ['/sim/ground_truth', '/reference', '/control/nominal',
 
 
 def run_modes(tmp_path_factory, scenario, modes):
+    """{mode: (summary, messages)} of ``scenario`` flown with each allocation mode, two at a
+    time."""
+    outs = [tmp_path_factory.mktemp(f'{scenario}_{mode}') / 'run' for mode in modes]
+    results = qt_runs(*[(scenario, '--out', str(out), '--set', f'allocator.mode={mode}')
+                        for mode, out in zip(modes, outs)])
     runs = {}
-    for mode in modes:
-        out = tmp_path_factory.mktemp(f'{scenario}_{mode}') / 'run'
-        result = qt_run(scenario, '--out', str(out), '--set', f'allocator.mode={mode}')
+    for mode, out, result in zip(modes, outs, results):
         summary = json.loads((out / 'summary.json').read_text())
         # a crash fails the no_crash criterion (exit 1): that is a result here, not an error
         assert summary['problems'] == [], (mode, summary['problems'], result.stderr[-3000:])

@@ -23,6 +23,9 @@ LOCKSTEP_BROKEN = 'lockstep broken'
 # Only a dead or hung node should reach it (the bring-up sees a node's death at once): on a
 # 2-core machine with a load average of 28, a step took 80 ms on average.
 LOCKSTEP_TIMEOUT = 10.0
+# [s] how long a publisher reported lost by its liveliness lease must stay lost to count as
+# dead (LostPublishers): a starved one comes back within the next assertion, a third of a second
+LOSS_CONFIRM = 1.0
 
 
 def step_period_ns(control_rate):
@@ -240,6 +243,38 @@ def spin_lean(node, idle=None, housekeeping_period=0.1, wait_timeout=0.01, stop=
         housekeeping.wait_set.destroy_when_not_in_use()
 
 
+class LostPublishers:
+    """Publishers reported lost by their liveliness lease, confirmed dead once they stayed
+    lost for ``confirm`` wall seconds.
+
+    The middleware asserts a live publisher's liveliness every 2/3 of its 0.5 s lease, so a
+    process starved of CPU for a moment on a loaded machine is reported lost and then alive
+    again (seen with two graphs flown at once); a killed one stays lost. Only publishers seen
+    alive once count.
+    """
+
+    def __init__(self, confirm):
+        self.confirm = confirm
+        self._seen, self._since = set(), {}
+
+    def update(self, name, info):
+        """A liveliness event of the publisher(s) of ``name``."""
+        if info.alive_count > 0:
+            self._seen.add(name)
+            self._since.pop(name, None)
+        elif name in self._seen:
+            self._since.setdefault(name, time.monotonic())
+
+    def reported(self, name):
+        """The liveliness reports ``name`` lost now."""
+        return name in self._since
+
+    def confirmed(self, name):
+        """``name`` has been lost for ``confirm`` seconds."""
+        since = self._since.get(name)
+        return since is not None and time.monotonic() - since >= self.confirm
+
+
 class LockstepNode:
     """The input side every lockstep node shares; mix it into an rclpy Node before ``Node``.
 
@@ -261,27 +296,29 @@ class LockstepNode:
         lost takes the input out of the step (:meth:`input_lost`)."""
         if not hasattr(self, '_input_subscriptions'):
             self._input_subscriptions = {}
+            self.lost_inputs = LostPublishers(LOSS_CONFIRM)
         kwargs = {}
         if profile.liveliness_lease_duration.nanoseconds > 0:  # 0: the default, no lease
             kwargs['event_callbacks'] = SubscriptionEventCallbacks(
-                liveliness=lambda info: self._on_input_liveliness(name, info))
+                liveliness=lambda info: self.lost_inputs.update(name, info))
         self._input_subscriptions[name] = wire.create_subscription(
             self, msg_class, topic, lambda msg: self.on_input(name, msg), profile, **kwargs)
 
-    def _on_input_liveliness(self, name, info):
-        alive = getattr(self, '_inputs_seen_alive', set())
-        self._inputs_seen_alive = alive
-        if info.alive_count > 0:
-            alive.add(name)
-        elif name in alive and name in self.sync.inputs:
-            self.input_lost(name)
-
     def input_lost(self, name):
-        """The publisher of input ``name`` is gone: steps go on without it from now on."""
-        self.get_logger().error(f'{name}: its publisher is lost (liveliness): going on '
-                                f'without it')
+        """The publisher of input ``name`` is dead: steps go on without it from now on."""
+        self.get_logger().error(f'{LOCKSTEP_BROKEN}: {name}: its publisher is lost '
+                                f'(liveliness, {LOSS_CONFIRM:g} s): going on without it')
         del self.sync.inputs[name]
         self.compute()
+
+    def drop_dead_inputs(self):
+        """Take out of the step each input whose publisher's loss is confirmed."""
+        lost = getattr(self, 'lost_inputs', None)
+        if lost is None:
+            return
+        for name in [n for n in self.sync.inputs if lost.confirmed(n)]:
+            if name in self.sync.inputs:  # input_lost may drop several
+                self.input_lost(name)
 
     def wanted_subscriptions(self):
         """What :func:`spin_lean` waits on now: the inputs the oldest pending step still lacks,
@@ -302,10 +339,12 @@ class LockstepNode:
         self.compute()
 
     def on_input(self, name, msg):
-        self.sync.push(name, msg)
-        self.compute()
+        if name in self.sync.inputs:  # not an input taken out of the step
+            self.sync.push(name, msg)
+            self.compute()
 
     def on_idle(self):
+        self.drop_dead_inputs()
         waiting = self.sync.waiting_since
         if waiting is not None and time.monotonic() - waiting > self.input_timeout:
             self.get_logger().error(f'{LOCKSTEP_BROKEN}: inputs {self.sync.missing()} missing '

@@ -10,8 +10,9 @@ the hover command (a slow level descent), with an error log and a count.
 Controller death: the node also subscribes ``odom``, and ``control/nominal`` with the
 liveliness lease of qos.LIVELY. Once a first ``control/nominal`` has come (before it, a slow
 start is waited for, as lockstep wants), the controller counts as dead when the middleware
-reports its publisher lost (a killed process: within the 0.5 s lease, whatever the load, since
-the middleware's own threads assert a live publisher's liveliness) or, for a controller that is
+reports its publisher lost and it stays lost for LOSS_CONFIRM (a killed process: within 0.5 s
+plus that, whatever the load; a process starved for a moment comes back, see
+qt_common.lockstep.LostPublishers) or, for a controller that is
 alive but hung, when none has come for ``controller_timeout`` wall seconds while a state stamped
 t_k waits for its command. It then logs an error once, counts it, and answers each state
 stamped t_k itself with a command stamped t_k from the controlled descent of
@@ -31,7 +32,8 @@ from qt_common import qos, wire
 from qt_common.conventions import MOTOR_COUNT
 from qt_common.node_main import main_for
 from qt_common.params import declare, declare_vehicle
-from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
+from qt_common.lockstep import LOSS_CONFIRM, LockstepNode, LockstepSync, LostPublishers
+from qt_common.lockstep import StampedInput, step_period_ns
 from qt_common.conventions import stamp_to_ns
 from qt_common.state import state_from_odometry
 from qt_control.allocation import MODES, AllocationError, MotorAllocator
@@ -86,12 +88,13 @@ class Allocator(LockstepNode, Node):
         self.pending = collections.OrderedDict()  # stamp -> (odom, wall time it came)
         self.descending = False
         self.landed = False
-        self.controller_lost = False      # the middleware reported the controller's publisher lost
+        self.lost_controller = LostPublishers(LOSS_CONFIRM)  # control/nominal's liveliness
         self.silences = 0
         self.publisher = wire.Publisher(self, MotorCommand, 'motors/command', qos.LOCKSTEP)
         self.subscribe_trigger(
             ControlEffort, 'control/nominal', qos.LIVELY,
-            event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_liveliness))
+            event_callbacks=SubscriptionEventCallbacks(
+                liveliness=lambda info: self.lost_controller.update('controller', info)))
         self.odom_subscription = wire.create_subscription(self, Odometry, 'odom', self.on_odom,
                                                           qos.LOCKSTEP)
         if self.use_observer:
@@ -141,11 +144,6 @@ class Allocator(LockstepNode, Node):
             return [self.odom_subscription]
         return super().wanted_subscriptions()
 
-    def on_liveliness(self, info):
-        lost = info.alive_count == 0 and self.last_nominal is not None
-        if lost and not self.controller_lost:
-            self.get_logger().error('control/nominal publisher lost (liveliness)')
-        self.controller_lost = lost
 
     def on_odom(self, msg):
         stamp = stamp_to_ns(msg.header.stamp)
@@ -163,7 +161,7 @@ class Allocator(LockstepNode, Node):
             return
         now = time.monotonic()
         waited = now - max(self.last_nominal, next(iter(self.pending.values()))[1])
-        if self.controller_lost or waited > self.controller_timeout:
+        if self.lost_controller.confirmed('controller') or waited > self.controller_timeout:
             self.descending = True
             self.landed = False
             self.silences += 1
