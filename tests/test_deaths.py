@@ -10,26 +10,41 @@ import numpy as np
 import pytest
 
 from bag_checks import check_rosbag2_conventions
-from conftest import ROOT, kill_node_when
+from rclpy.executors import SingleThreadedExecutor
+
+from conftest import ROOT, kill_node_when, spin_until
 from qt_bringup.bag_reader import read_messages, stamps
 
 DURATION = 6.0   # [s] simulated
 KILL_AT = 3.0    # [s] simulated
 
 
-def fly_and_kill(out, node, scenario='hover', kill_at=KILL_AT, duration=DURATION,
-                 step_bytes=1400):
-    """Run ``scenario`` for ``duration`` and SIGKILL ``node`` once the bag holds about
-    ``kill_at`` seconds of flight (judged by its size: ``step_bytes`` recorded per step at
-    500 Hz, written in chunks of 1 s); the flight goes on without it. Returns (exit status,
-    output)."""
+def fly_and_kill(out, node, scenario='hover', kill_at=KILL_AT, duration=DURATION, settings=()):
+    """Run ``scenario`` for ``duration`` with the further ``--set`` ``settings``, on the
+    suite's domain, and SIGKILL ``node`` once the plant's sim/status passes ``kill_at`` [s];
+    the flight goes on without it. Returns (exit status, output)."""
+    import rclpy
+    from qt_common import qos
+    from qt_msgs.msg import SimStatus
     env = dict(os.environ, QT_RUN_FLY_ON_DEATH=node)
     run = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'run', scenario, '--out',
-                            str(out), '--set', f'plant.duration={duration}'], cwd=ROOT, env=env,
+                            str(out), '--set', f'plant.duration={duration}',
+                            *[word for s in settings for word in ('--set', s)]], cwd=ROOT, env=env,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    mcap = out / 'bag' / 'bag_0.mcap'
-    output = kill_node_when(run, str(out / 'params' / f'{node}.yaml'), lambda: (
-        mcap.exists() and mcap.stat().st_size > kill_at * 500 * step_bytes))
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    probe = rclpy.create_node('death_probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    status = []
+    probe.create_subscription(SimStatus, 'sim/status', status.append, qos.LATCHED)
+    try:
+        output = kill_node_when(run, str(out / 'params' / f'{node}.yaml'), lambda: spin_until(
+            executor, lambda: status and status[-1].step / 500.0 >= kill_at, 0.05))
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
     return run.returncode, output
 
 
@@ -68,13 +83,13 @@ LOE_AT = 4.5  # [s] the fault of ch5_loe40_hover
 @pytest.fixture(scope='module')
 def observer_killed(tmp_path_factory):
     out = tmp_path_factory.mktemp('observer_killed') / 'run'
-    status, output = fly_and_kill(out, 'observer', 'ch5_loe40_hover', kill_at=2.0,
-                                  duration=8.0, step_bytes=2600)
+    status, output = fly_and_kill(out, 'observer', 'ch5_loe40_hover', kill_at=2.5,
+                                  duration=8.0)
     return out, status, output
 
 
 def test_without_the_observer_the_plain_law_flies_on(observer_killed):
-    """Given the observer SIGKILLed at about 2-3 s in ch5_loe40_hover, then the controller and
+    """Given the observer SIGKILLed at 2.5 s in ch5_loe40_hover, then the controller and
     the allocator take its inputs out of their steps (logged) and fly the plain law: a motor
     command for every step to the end, none of them the descent's, control/nominal every step,
     no crash through the 40 % LoE at 4.5 s, and the run fails naming the death."""
@@ -90,7 +105,40 @@ def test_without_the_observer_the_plain_law_flies_on(observer_killed):
     assert not any(m.safe_fallback for m in commands)
     assert len(messages['/control/nominal']) == 8 * 500
     last_state = stamps(messages['/supervisor/state'])[-1]
-    assert 1.0 < last_state < LOE_AT, last_state
+    assert 2.5 <= last_state < 2.6, last_state
     assert 'supervisor: its publisher is lost' in (out / 'logs' / 'controller.log').read_text()
     allocator_log = (out / 'logs' / 'allocator.log').read_text()
     assert 'compensation: its publisher is lost' in allocator_log
+
+
+@pytest.fixture(scope='module')
+def reference_killed(tmp_path_factory):
+    out = tmp_path_factory.mktemp('reference_killed') / 'run'
+    status, output = fly_and_kill(out, 'reference', kill_at=3.0, duration=10.0,
+                                  settings=['controller.reference_loss_land_after=2.0'])
+    return out, status, output
+
+
+def test_without_the_reference_the_controller_holds_it_then_lands(reference_killed):
+    """Given the reference node SIGKILLed at 3 s of a hover at 1 m, then the
+    controller flies its last reference on (the vehicle holds 1 m), and 2 s after the loss
+    lands straight down at 0.5 m/s: control/nominal every step, no crash, on the ground with
+    the motors stopped at the end, and the run fails naming the death."""
+    out, status, output = reference_killed
+    summary = json.loads((out / 'summary.json').read_text())
+    assert status == 1 and any('reference died' in p for p in summary['problems']), \
+        output[-3000:]
+    assert summary['crashed'] is False and summary['max_impact_speed'] < 0.6, summary
+    messages = read_messages(out / 'bag', ['/control/nominal', '/sim/ground_truth',
+                                           '/reference'])
+    nominal = messages['/control/nominal']
+    assert len(nominal) == 10 * 500 and nominal[-1].thrust == 0.0
+    last_reference = stamps(messages['/reference'])[-1]
+    assert 3.0 <= last_reference < 3.2, last_reference  # 20 steps ahead of the plant
+    t = stamps(messages['/sim/ground_truth'])
+    z = np.array([m.pose.pose.position.z for m in messages['/sim/ground_truth']])
+    held = (t > last_reference) & (t < last_reference + 1.5)
+    assert np.abs(z[held] - 1.0).max() < 0.05   # the last reference is flown on
+    assert z[-1] < 0.05
+    log = (out / 'logs' / 'controller.log').read_text()
+    assert 'reference: its publisher is lost' in log and 'landing at 0.5 m/s' in log

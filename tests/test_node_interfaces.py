@@ -34,7 +34,7 @@ def test_controller_under_a_namespace_with_remapped_odom(ros_node, start_node):
     answers = []
     node.create_subscription(ControlEffort, '/uav1/control/nominal', answers.append, qos.LOCKSTEP)
     odom_pub = node.create_publisher(Odometry, '/mocap/odom', qos.LOCKSTEP)
-    ref_pub = node.create_publisher(TrajectorySetpoint, '/uav1/reference', qos.LOCKSTEP)
+    ref_pub = node.create_publisher(TrajectorySetpoint, '/uav1/reference', qos.LIVELY)
     start_node('qt_control', 'controller', '-r', '__ns:=/uav1', '-r', 'odom:=/mocap/odom')
     assert spin_until(executor, lambda: odom_pub.get_subscription_count() and
                       ref_pub.get_subscription_count()), 'controller never subscribed'
@@ -53,7 +53,7 @@ def test_controller_holds_a_finite_output_on_nan_odometry(ros_node, start_node):
     answers = []
     node.create_subscription(ControlEffort, 'control/nominal', answers.append, qos.LOCKSTEP)
     odom_pub = node.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
-    ref_pub = node.create_publisher(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+    ref_pub = node.create_publisher(TrajectorySetpoint, 'reference', qos.LIVELY)
     start_node('qt_control', 'controller')
     assert spin_until(executor, lambda: odom_pub.get_subscription_count() and
                       ref_pub.get_subscription_count())
@@ -93,7 +93,7 @@ def test_controller_obeys_the_supervisor_override_of_the_step_before(
     answers = []
     node.create_subscription(ControlEffort, 'control/nominal', answers.append, qos.LOCKSTEP)
     odom_pub = node.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
-    ref_pub = node.create_publisher(TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+    ref_pub = node.create_publisher(TrajectorySetpoint, 'reference', qos.LIVELY)
     sup_pub = node.create_publisher(SupervisorState, 'supervisor/state', qos.LIVELY)
     start_node('qt_control', 'controller', '-p', 'use_supervisor:=true')
     assert spin_until(executor, lambda: odom_pub.get_subscription_count() and

@@ -290,13 +290,18 @@ class LockstepNode:
         self._trigger_subscription = wire.create_subscription(
             self, msg_class, topic, self.on_trigger, profile, **kwargs)
 
-    def subscribe_input(self, name, msg_class, topic, profile):
+    def subscribe_input(self, name, msg_class, topic, profile, hold_when_lost=False):
         """Subscribe the input ``name`` of ``self.sync`` to :meth:`on_input`. With a profile
-        that has a liveliness lease (qos.LIVELY), a publisher that was alive and is reported
-        lost takes the input out of the step (:meth:`input_lost`)."""
+        that has a liveliness lease (qos.LIVELY), a publisher that was alive and is lost
+        (:class:`LostPublishers`) takes the input out of the step (:meth:`input_lost`): its
+        steps get None, or with ``hold_when_lost`` its last message."""
         if not hasattr(self, '_input_subscriptions'):
             self._input_subscriptions = {}
             self.lost_inputs = LostPublishers(LOSS_CONFIRM)
+            self.held_inputs = set()  # lost inputs whose last message is held
+            self._hold_when_lost = set()
+        if hold_when_lost:
+            self._hold_when_lost.add(name)
         kwargs = {}
         if profile.liveliness_lease_duration.nanoseconds > 0:  # 0: the default, no lease
             kwargs['event_callbacks'] = SubscriptionEventCallbacks(
@@ -305,10 +310,17 @@ class LockstepNode:
             self, msg_class, topic, lambda msg: self.on_input(name, msg), profile, **kwargs)
 
     def input_lost(self, name):
-        """The publisher of input ``name`` is dead: steps go on without it from now on."""
+        """The publisher of input ``name`` is dead: steps go on without it from now on (with
+        its last message when it is held)."""
+        held = name in self._hold_when_lost
         self.get_logger().error(f'{LOCKSTEP_BROKEN}: {name}: its publisher is lost '
-                                f'(liveliness, {LOSS_CONFIRM:g} s): going on without it')
-        del self.sync.inputs[name]
+                                f'(liveliness, {LOSS_CONFIRM:g} s): going on '
+                                f'{"with its last message" if held else "without it"}')
+        if held:
+            self.sync.inputs[name].period = 0  # never waited for: the latest is used
+            self.held_inputs.add(name)
+        else:
+            del self.sync.inputs[name]
         self.compute()
 
     def drop_dead_inputs(self):
@@ -317,8 +329,8 @@ class LockstepNode:
         if lost is None:
             return
         for name in [n for n in self.sync.inputs if lost.confirmed(n)]:
-            if name in self.sync.inputs:  # input_lost may drop several
-                self.input_lost(name)
+            if name in self.sync.inputs and name not in self.held_inputs:
+                self.input_lost(name)  # which may take out several
 
     def wanted_subscriptions(self):
         """What :func:`spin_lean` waits on now: the inputs the oldest pending step still lacks,
@@ -339,7 +351,7 @@ class LockstepNode:
         self.compute()
 
     def on_input(self, name, msg):
-        if name in self.sync.inputs:  # not an input taken out of the step
+        if name in self.sync.inputs and name not in self.held_inputs:  # still an input
             self.sync.push(name, msg)
             self.compute()
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import math
 
 from qt_common.conventions import GRAVITY, rotation_matrix
+from qt_control.law import Override
 
 
 @dataclass(frozen=True)
@@ -107,3 +108,18 @@ def _tilt(quaternion):
         # level (no axis needed) or upside down (any horizontal axis will do)
         return tilt, (1.0 if gz < 0 else 0.0), 0.0
     return tilt, ax / norm, ay / norm
+
+
+def landing_override(start, position, velocity, gains=DescentGains()):
+    """The :class:`qt_control.law.Override` a control law flies to land straight down over
+    ``start``'s x, y [m] (the controller's landing once its reference is lost).
+
+    The set-point's height follows the measured ``position`` and its vertical feed-forward is
+    -:func:`sink_rate`, so the law tracks the sink rate of the descent above (``speed``, then
+    the flare to ``touchdown_speed``) instead of a ramp it would lag; the motors stop once
+    z < ``landed_height`` and |vz| < ``landed_speed``.
+    """
+    z, vz = position[2], velocity[2]
+    landed = z < gains.landed_height and abs(vz) < gains.landed_speed
+    sink = 0.0 if landed else sink_rate(z, gains)
+    return Override((start[0], start[1], z), (0.0, 0.0, -sink), False, 0.0, landed)

@@ -39,6 +39,7 @@ from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_pe
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare, declare_vehicle
 from qt_common.state import is_finite_state, reference_from_setpoint, state_from_odometry
+from qt_control.descent import DescentGains, landing_override
 from qt_control.law import ControlOutput, Override, Reference, supervised_reference
 from qt_control.laws import LAWS
 from qt_control.linear_feedback import LinearFeedbackGains
@@ -174,12 +175,23 @@ class Controller(LockstepNode, Node):
         else:
             gains = self.law.gains if law_name == 'linear_feedback' else LinearFeedbackGains()
             self.emergency_law = ThrustDirectionFeedback(vehicle, gains)
+        self.land_after = declare(self, 'reference_loss_land_after', 5.0,
+                                  'once the reference publisher is lost: how long its last '
+                                  'reference is flown before landing', 's', 0.0, 3600.0)
+        speed = declare(self, 'landing_speed', 0.5, 'sink rate of that landing (slowed to at '
+                        'most 0.2 m/s in its last 0.4 m)', 'm/s', 0.05, 3.0)
+        self.landing = DescentGains(speed=speed, touchdown_speed=min(0.2, speed))
+        self.reference_lost_at = None  # [ns] the first step flown without a new reference
+        self.landing_start = None      # [m] where that landing began
         self.sync = LockstepSync(step_period_ns(control_rate), inputs, lockstep)
         self.last_output = ControlOutput(0.0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
         self.invalid_steps = 0
         self.publisher = wire.Publisher(self, ControlEffort, 'control/nominal', qos.LIVELY)
         self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
-        self.subscribe_input('reference', TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+        # lockstep: the reference or replanner node, whose death is told by its lease; real
+        # time: any publisher (a tool's, a latched set-point) matches, and its last is held
+        self.subscribe_input('reference', TrajectorySetpoint, 'reference',
+                             qos.LIVELY if lockstep else qos.LOCKSTEP, hold_when_lost=True)
         if self.use_supervisor:
             self.subscribe_input('supervisor', SupervisorState, 'supervisor/state', qos.LIVELY)
         if self.uses_track:
@@ -195,6 +207,23 @@ class Controller(LockstepNode, Node):
         self.publisher.publish(self.effort(stamp, odom, inputs['reference'],
                                            inputs.get('supervisor')))
 
+    def reference_loss_override(self, stamp, state):
+        """Once the reference's publisher is lost, its last reference is flown for
+        ``reference_loss_land_after`` s (None), then a straight landing at ``landing_speed``."""
+        if 'reference' not in self.held_inputs:
+            return None
+        if self.reference_lost_at is None:
+            self.reference_lost_at = stamp
+        elapsed = (stamp - self.reference_lost_at) / 1e9 - self.land_after
+        if elapsed < 0.0:
+            return None
+        if self.landing_start is None:
+            self.landing_start = tuple(state.position)
+            self.get_logger().error(f'no reference for {self.land_after:g} s: landing at '
+                                    f'{self.landing.speed:g} m/s from {self.landing_start}')
+        return landing_override(self.landing_start, state.position, state.velocity,
+                                self.landing)
+
     def effort(self, stamp, odom, setpoint, supervisor=None):
         """The law's output for one step, or the safe hold output with the reason."""
         problem = ''
@@ -206,7 +235,8 @@ class Controller(LockstepNode, Node):
             if setpoint is None:
                 raise ValueError('no reference received yet')
             reference = Reference(*reference_from_setpoint(setpoint))
-            override = supervisor_override(supervisor)
+            override = self.reference_loss_override(stamp, state) or \
+                supervisor_override(supervisor)
             if override is not None and override.motors_off:
                 output = ControlOutput(0.0, (0.0, 0.0, 0.0), state.quaternion)
             else:

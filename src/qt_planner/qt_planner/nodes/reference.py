@@ -58,7 +58,7 @@ class ReferencePublisher(Node):
         self.end_step = round(duration * 1e9 / self.step_ns) if duration > 0 else None
         self.next_step = 0  # lockstep: the first step not published yet
         self.last_stamp = None
-        self.publisher = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+        self.publisher = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LIVELY)
         if lockstep:
             wire.create_subscription(self, SimStatus, 'sim/status', self.on_status, qos.LATCHED)
         else:

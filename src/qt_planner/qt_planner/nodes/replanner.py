@@ -131,7 +131,7 @@ class Replanner(LockstepNode, Node):
         self.last_stamp = None
         self.plan = None
         self.failed_steps = 0
-        self.publisher = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+        self.publisher = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LIVELY)
         self.plan_pub = self.create_publisher(Path, 'plan', qos.LATCHED)
         self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
         # best effort: matches any publisher (a tool's volatile one, a latched one)
