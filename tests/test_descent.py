@@ -146,3 +146,20 @@ def test_descends_with_a_rotor_loss_the_allocator_knows():
         landed = landed or result.landed
         hold(sim, (0.0,) * 4 if landed else allocator.allocate(result.wrench, 'wrench_qp').command)
     assert landed and not sim.crashed and sim.impact_speed < 0.3
+
+
+def test_landing_override_sinks_at_the_descent_rate_with_the_flare_and_stops_on_the_ground():
+    """Given the landing a controller flies once its reference is lost, the set-point holds
+    the start's x, y at the measured height; it sinks at the speed above the flare, slower
+    within it (0.2 m/s at the ground), and stops the motors once down and slow."""
+    from qt_control.descent import DescentGains, landing_override
+    gains = DescentGains(speed=0.5, touchdown_speed=0.2)
+    high = landing_override((1.0, 2.0, 3.0), (1.1, 2.1, 1.5), (0.0, 0.0, -0.4), gains)
+    assert high.position == (1.0, 2.0, 1.5) and high.velocity == (0.0, 0.0, -0.5)
+    assert not high.motors_off and not high.yaw_rate_mode
+    low = landing_override((1.0, 2.0, 3.0), (1.0, 2.0, 0.2), (0.0, 0.0, -0.4), gains)
+    assert -0.5 < low.velocity[2] < -0.2 and not low.motors_off
+    down = landing_override((1.0, 2.0, 3.0), (1.0, 2.0, 0.01), (0.0, 0.0, -0.05), gains)
+    assert down.motors_off and down.velocity == (0.0, 0.0, 0.0)
+    bouncing = landing_override((1.0, 2.0, 3.0), (1.0, 2.0, 0.01), (0.0, 0.0, -0.5), gains)
+    assert not bouncing.motors_off
