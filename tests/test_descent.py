@@ -11,7 +11,7 @@ import pytest
 from qt_common.conventions import GRAVITY, quaternion_from_euler
 from qt_common.vehicle import load_vehicle
 from qt_control.allocation import MotorAllocator
-from qt_control.descent import DescentGains, descent_wrench, sink_rate
+from qt_control.descent import DescentGains, descent_wrench, landing_override, sink_rate
 from plant_loop import RATE, airborne, hold, state_at, state_of
 
 VEHICLE = load_vehicle('ardrone2')
@@ -152,7 +152,6 @@ def test_landing_override_sinks_at_the_descent_rate_with_the_flare_and_stops_on_
     """Given the landing a controller flies once its reference is lost, the set-point holds
     the start's x, y at the measured height; it sinks at the speed above the flare, slower
     within it (0.2 m/s at the ground), and stops the motors once down and slow."""
-    from qt_control.descent import DescentGains, landing_override
     gains = DescentGains(speed=0.5, touchdown_speed=0.2)
     high = landing_override((1.0, 2.0, 3.0), (1.1, 2.1, 1.5), (0.0, 0.0, -0.4), gains)
     assert high.position == (1.0, 2.0, 1.5) and high.velocity == (0.0, 0.0, -0.5)
