@@ -129,10 +129,11 @@ def pids_with(text):
     return found
 
 
-def kill_node_when(run, marker, ready, timeout=300.0):
-    """Once ``ready()`` holds, SIGKILL the one process whose command line contains ``marker``
-    (a run's ``params/<node>.yaml``) while ``run`` (a `qt run` Popen) flies; return the run's
-    output. A run still going when the test fails is interrupted as a user would."""
+def kill_node_when(run, marker, ready, timeout=300.0, signal_number=None):
+    """Once ``ready()`` holds, send ``signal_number`` (default SIGKILL) to the one process
+    whose command line contains ``marker`` (a run's ``params/<node>.yaml``) while ``run`` (a
+    `qt run` Popen) flies; return the run's output. A run still going when the test fails is
+    interrupted as a user would."""
     import signal
     import time
     deadline = time.monotonic() + timeout
@@ -143,7 +144,7 @@ def kill_node_when(run, marker, ready, timeout=300.0):
             time.sleep(0.02)
         pids = pids_with(marker)
         assert len(pids) == 1, pids
-        os.kill(pids[0], signal.SIGKILL)
+        os.kill(pids[0], signal.SIGKILL if signal_number is None else signal_number)
         return run.communicate(timeout=600)[0]
     finally:
         if run.poll() is None:

@@ -2,6 +2,7 @@
 docs/ARCHITECTURE.md), read from the bag; one module-scoped flight per row."""
 import json
 import os
+import signal
 import subprocess
 import sys
 
@@ -19,10 +20,12 @@ DURATION = 6.0   # [s] simulated
 KILL_AT = 3.0    # [s] simulated
 
 
-def fly_and_kill(out, node, scenario='hover', kill_at=KILL_AT, duration=DURATION, settings=()):
+def fly_and_kill(out, node, scenario='hover', kill_at=KILL_AT, duration=DURATION, settings=(),
+                 signal_number=signal.SIGKILL):
     """Run ``scenario`` for ``duration`` with the further ``--set`` ``settings``, on the
-    suite's domain, and SIGKILL ``node`` once the plant's sim/status passes ``kill_at`` [s];
-    the flight goes on without it. Returns (exit status, output)."""
+    suite's domain, and send ``signal_number`` (SIGKILL; SIGSTOP hangs it) to ``node`` once
+    the plant's sim/status passes ``kill_at`` [s]; the flight goes on without it. Returns
+    (exit status, output)."""
     import rclpy
     from qt_common import qos
     from qt_msgs.msg import SimStatus
@@ -40,7 +43,8 @@ def fly_and_kill(out, node, scenario='hover', kill_at=KILL_AT, duration=DURATION
     probe.create_subscription(SimStatus, 'sim/status', status.append, qos.LATCHED)
     try:
         output = kill_node_when(run, str(out / 'params' / f'{node}.yaml'), lambda: spin_until(
-            executor, lambda: status and status[-1].step / 500.0 >= kill_at, 0.05))
+            executor, lambda: status and status[-1].step / 500.0 >= kill_at, 0.05),
+            signal_number=signal_number)
     finally:
         executor.shutdown()
         probe.destroy_node()
@@ -80,22 +84,26 @@ def test_the_bag_of_a_dead_recorder_is_recovered_and_follows_rosbag2(recorder_ki
 LOE_AT = 4.5  # [s] the fault of ch5_loe40_hover
 
 
-@pytest.fixture(scope='module')
-def observer_killed(tmp_path_factory):
-    out = tmp_path_factory.mktemp('observer_killed') / 'run'
+@pytest.fixture(scope='module', params=['killed', 'hung'])
+def observer_gone(request, tmp_path_factory):
+    """ch5_loe40_hover whose observer is SIGKILLed (killed) or SIGSTOPped (hung) at 2.5 s."""
+    out = tmp_path_factory.mktemp(f'observer_{request.param}') / 'run'
+    signal_number = signal.SIGKILL if request.param == 'killed' else signal.SIGSTOP
     status, output = fly_and_kill(out, 'observer', 'ch5_loe40_hover', kill_at=2.5,
-                                  duration=8.0)
-    return out, status, output
+                                  duration=8.0, signal_number=signal_number)
+    return request.param, out, status, output
 
 
-def test_without_the_observer_the_plain_law_flies_on(observer_killed):
-    """Given the observer SIGKILLed at 2.5 s in ch5_loe40_hover, then the controller and
-    the allocator take its inputs out of their steps (logged) and fly the plain law: a motor
-    command for every step to the end, none of them the descent's, control/nominal every step,
-    no crash through the 40 % LoE at 4.5 s, and the run fails naming the death."""
-    out, status, output = observer_killed
+def test_without_the_observer_the_plain_law_flies_on(observer_gone):
+    """Given the observer SIGKILLed, or hung by SIGSTOP, at 2.5 s in ch5_loe40_hover, then the
+    controller and the allocator take its inputs out of their steps (logged) and fly the plain
+    law: a motor command for every step to the end, none of them the descent's,
+    control/nominal every step, no crash through the 40 % LoE at 4.5 s, and the run fails
+    naming the death, or the hung node that had to be killed at the end."""
+    how, out, status, output = observer_gone
     summary = json.loads((out / 'summary.json').read_text())
-    assert status == 1 and any('observer died' in p for p in summary['problems']), output[-3000:]
+    named = 'observer died' if how == 'killed' else 'observer did not stop'
+    assert status == 1 and any(named in p for p in summary['problems']), output[-3000:]
     assert summary['crashed'] is False
     messages = read_messages(out / 'bag', ['/motors/command', '/control/nominal',
                                            '/supervisor/state'])

@@ -137,11 +137,9 @@ class NodeProcess:
     def python_stacks(self):
         """The Python stacks the node wrote on DUMP_SIGNAL (faulthandler's format), or ''."""
         with open(self.log_path, encoding='utf-8', errors='replace') as stream:
-            text = stream.read()
+            text = stream.read().split('--- native stacks')[0]
         starts = [i for i in (text.find('Current thread 0x'), text.find('Thread 0x')) if i >= 0]
-        if not starts:
-            return ''
-        return text[min(starts):].split('--- native stacks')[0]
+        return text[min(starts):] if starts else '(none: a stopped process cannot write them)\n'
 
     def tail(self, lines=15):
         with open(self.log_path, encoding='utf-8', errors='replace') as stream:
@@ -328,8 +326,9 @@ class Run:
             except OSError:
                 continue
             if line is not None:
-                problems.append(f'{name} went on without an input on its wall-clock timeout, so '
-                                f'this run depends on timing: {line.strip()}')
+                problems.append(f'{name} went on without an input (its wall-clock timeout, or '
+                                f'its publisher lost), so this run depends on timing: '
+                                f'{line.strip()}')
         return problems
 
     def on_signal(self, signum, frame):
