@@ -20,7 +20,9 @@ NODES = {
     'replanner': ('qt_planner', 'replanner'),
 }
 FIELDS = {'description', 'duration', 'seed', 'vehicle', 'control_rate', 'initial_state',
-          'setpoints', 'path', 'events', 'target', 'wind', 'sensors', 'nodes', 'success'}
+          'setpoints', 'path', 'events', 'target', 'wind', 'sensors', 'geofence', 'nodes',
+          'success'}
+GEOFENCE_FIELDS = {'box', 'margin'}
 CRITERIA = {'no_crash', 'max_position_error'}
 
 
@@ -84,11 +86,16 @@ def load_scenario(name_or_path):
             'target': data.get('target'),
             'wind': list(data.get('wind') or []),
             'sensors': dict(data.get('sensors') or {}),
+            'geofence': dict(data.get('geofence') or {}),
             'nodes': dict(data.get('nodes') or {}),
             'success': dict(data.get('success') or {}),
         }
     except (TypeError, ValueError) as error:
         raise ScenarioError(f'{path}: {error}')
+    unknown = set(scenario['geofence']) - GEOFENCE_FIELDS
+    if unknown or (scenario['geofence'] and 'box' not in scenario['geofence']):
+        raise ScenarioError(f'{path}: geofence takes box: [x1, y1, z1, x2, y2, z2] [m] and '
+                            f'margin [m], got {sorted(scenario["geofence"])}')
     for node in scenario['nodes']:
         if node not in NODES:
             raise ScenarioError(f'{path}: unknown node {node!r}; nodes: {sorted(NODES)}')
@@ -127,6 +134,13 @@ def node_parameters(scenario, realtime=False):
         'tracker': {'lockstep': lockstep},
         'replanner': {'control_rate': rate, 'lockstep': lockstep, 'path': path},
     }
+    fence = scenario['geofence']
+    if fence:  # (4.40): the reference generators clamp into it, the supervisor lands outside
+        box = fence['box']  # checked by the nodes, like every generated parameter
+        generated['reference']['geofence'] = generated['replanner']['geofence'] = box
+        generated['observer']['geofence'] = box
+        if 'margin' in fence:
+            generated['observer']['geofence_margin'] = fence['margin']
     parameters = {}
     for node, overrides in scenario['nodes'].items():
         params = dict(generated[node])

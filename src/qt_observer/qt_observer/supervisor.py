@@ -19,6 +19,8 @@ Modes (the numbers of qt_msgs/SupervisorState):
   EMERGENCY or SAFE_ZONE, when the altitude cannot be held: falling faster than
   ``max_sink_rate``, below ``min_altitude``, or not recovered within ``recovery_timeout``
   (thesis step 3: "if z_d is not reached quickly the safe landing is activated").
+* LANDING is also entered from SAFE when the measured position leaves the ``geofence`` of
+  (4.40) by more than ``geofence_margin``: without a fault, yaw is kept (no spin).
 * LANDED: on the ground (altitude below ``landed_altitude`` with a vertical speed below
   ``landed_speed`` for ``landed_hold``); compensation is no longer allowed (it would integrate
   the ground's reaction), the controller should stop the motors.
@@ -82,10 +84,12 @@ class SupervisorParams:
     landed_hold: float = 0.3          # time on the ground before LANDED [s]
     airborne_altitude: float = 0.1    # SAFE below this: on the ground, no compensation [m]
     effectiveness_settle: float = 1.0  # window after the entry in which eff still follows [s]
+    geofence: object = None           # qt_common.geofence.Geofence of (4.40), or None
+    geofence_margin: float = 0.3      # outside the geofence by more than this: land [m]
 
     def check(self):
         for name, value in self.__dict__.items():
-            if name in ('loe_threshold', 'safe_zone'):
+            if name in ('loe_threshold', 'safe_zone', 'geofence'):
                 continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f'supervisor {name} must be finite and >= 0, got {value!r}')
@@ -150,7 +154,7 @@ class Supervisor:
         self._effectiveness = _ONES
         self._faulty = None         # (rotor index, entry time) once in the emergency modes
         self._target = None         # recovery / safe-zone set-point
-        self._landing = None        # (x, y, z0, t0) of the landing ramp
+        self._landing = None        # (x, y, z0, t0, spin) of the landing ramp
 
     # ------------------------------------------------------------------ public
     def update(self, t, estimate, state, reference=None):
@@ -171,6 +175,8 @@ class Supervisor:
         if previous == MODE_SAFE:
             if z > self.params.airborne_altitude:
                 self._check_fault(t, estimate, state, reference)
+                if self.mode == MODE_SAFE:
+                    self._check_geofence(t, state)
             else:
                 self._above_since = None
         elif previous in (MODE_EMERGENCY, MODE_SAFE_ZONE):
@@ -260,14 +266,24 @@ class Supervisor:
         if self._timed(math.hypot(dx, dy) <= p.safe_zone_radius, t, p.safe_zone_hold):
             self._start_landing(t, state, 'safe zone reached: landing', at=self._target)
 
+    def _check_geofence(self, t, state):
+        fence = self.params.geofence
+        if fence is None:
+            return
+        outside = fence.distance_outside(state.position)
+        if outside > self.params.geofence_margin:
+            self._start_landing(t, state, f'{outside:.2f} m outside the geofence (4.40): '
+                                f'landing', spin=False)
+
     def _check_landed(self, t, z, vz):
         p = self.params
         if self._timed(z <= p.landed_altitude and abs(vz) <= p.landed_speed, t, p.landed_hold):
             self._enter(MODE_LANDED, t, 'touched down')
 
-    def _start_landing(self, t, state, reason, at=None):
+    def _start_landing(self, t, state, reason, at=None, spin=True):
+        """Land from here (or over ``at``); ``spin``: yaw stays given up (a faulty rotor)."""
         x, y = (at[0], at[1]) if at is not None else (state.position[0], state.position[1])
-        self._landing = (float(x), float(y), max(0.0, float(state.position[2])), t)
+        self._landing = (float(x), float(y), max(0.0, float(state.position[2])), t, spin)
         self._enter(MODE_LANDING, t, reason)
 
     # ------------------------------------------------------------------ output
@@ -281,13 +297,13 @@ class Supervisor:
             override = ReferenceOverride(True, p.yaw_rate, self._target, (0.0, 0.0, 0.0), 0.0)
             return SupervisorDecision(mode, self.reason, True, self._effectiveness, override,
                                       changed)
-        x, y, z0, t0 = self._landing
+        x, y, z0, t0, spin = self._landing
         if mode == MODE_LANDING:
             z = max(0.0, z0 - p.descent_rate * (t - t0))
-            override = ReferenceOverride(True, p.yaw_rate, (x, y, z),
+            override = ReferenceOverride(spin, p.yaw_rate if spin else 0.0, (x, y, z),
                                          (0.0, 0.0, -p.descent_rate), p.descent_rate)
             return SupervisorDecision(mode, self.reason, True, self._effectiveness, override,
                                       changed)
-        override = ReferenceOverride(True, 0.0, (x, y, 0.0), (0.0, 0.0, 0.0), 0.0)
+        override = ReferenceOverride(spin, 0.0, (x, y, 0.0), (0.0, 0.0, 0.0), 0.0)
         return SupervisorDecision(mode, self.reason, False, self._effectiveness, override,
                                   changed)

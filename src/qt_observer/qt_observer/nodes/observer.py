@@ -61,6 +61,7 @@ from rclpy.node import Node
 from qt_common import qos, wire
 from qt_common.conventions import MOTOR_COUNT, euler_from_quaternion, ns_to_stamp
 from qt_common.conventions import quaternion_from_ros
+from qt_common.geofence import Geofence
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare, declare_vehicle
@@ -81,7 +82,7 @@ _SUPERVISOR_UNITS = {
     'recovery_timeout': 's', 'max_sink_rate': 'm/s', 'min_altitude': 'm',
     'safe_zone_radius': 'm', 'safe_zone_hold': 's', 'descent_rate': 'm/s',
     'landed_altitude': 'm', 'landed_speed': 'm/s', 'landed_hold': 's',
-    'airborne_altitude': 'm', 'effectiveness_settle': 's',
+    'airborne_altitude': 'm', 'effectiveness_settle': 's', 'geofence_margin': 'm',
 }
 
 NominalSetpoint = namedtuple('NominalSetpoint', ['position'])  # [m] the altitude E_M recovers
@@ -125,6 +126,13 @@ def declare_supervisor(node):
                 raise ParameterError(f"{node.get_name()}: parameter 'safe_zone' needs 3 "
                                      f'finite values [m] or none, got {zone}')
             values['safe_zone'] = tuple(zone) if zone else None
+        elif field.name == 'geofence':
+            box = declare(node, 'geofence', [], 'box x1, y1, z1, x2, y2, z2 of (4.40): leaving '
+                          'it by more than geofence_margin lands the vehicle; [] for none', 'm')
+            try:
+                values['geofence'] = Geofence.from_flat([float(v) for v in box])
+            except (TypeError, ValueError) as error:
+                raise ParameterError(f"{node.get_name()}: parameter 'geofence': {error}")
         elif field.name == 'loe_threshold':
             value = declare(node, 'loe_threshold', 0.0,
                             'supervisor epsilon_m on the LoE estimate; 0: the default '

@@ -18,6 +18,7 @@ from rclpy.node import Node
 
 from qt_common import qos, wire
 from qt_common.conventions import WORLD_FRAME, ns_to_stamp, stamp_to_ns
+from qt_common.geofence import ClampedSetpoints, Geofence, excursion_message
 from qt_common.lockstep import step_period_ns
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare
@@ -54,6 +55,13 @@ class ReferencePublisher(Node):
                            'sim/status (false: on each odom, for a real vehicle)')
         duration = declare(self, 'duration', 0.0, "the plant's duration: nothing is published "
                            'for t at or after it (0: no end)', 's', 0.0, 1e6)
+        fence = declare(self, 'geofence', [], 'box x1, y1, z1, x2, y2, z2 of (4.40) every '
+                        "set-point is clamped into; [] for none", 'm')
+        try:
+            fence = Geofence.from_flat([float(v) for v in fence])
+        except (TypeError, ValueError) as error:
+            raise ParameterError(f"reference: parameter 'geofence' is invalid: {error}")
+        self.clamped = ClampedSetpoints(fence) if fence is not None else None
         self.step_ns = step_period_ns(control_rate)
         self.end_step = round(duration * 1e9 / self.step_ns) if duration > 0 else None
         self.next_step = 0  # lockstep: the first step not published yet
@@ -93,10 +101,16 @@ class ReferencePublisher(Node):
     def publish(self, stamp):
         """Publish the reference of t = ``stamp`` [ns]."""
         point = self.point(stamp / 1e9)
+        position = point.position
+        if self.clamped is not None:
+            position, change = self.clamped.clamp(position)
+            message = excursion_message(change, stamp, point.position, position)
+            if message:
+                self.get_logger().warn(message)
         msg = self.publisher.new()
         ns_to_stamp(stamp, msg.header.stamp)
         msg.header.frame_id = WORLD_FRAME
-        msg.position.x, msg.position.y, msg.position.z = point.position
+        msg.position.x, msg.position.y, msg.position.z = position
         msg.velocity.x, msg.velocity.y, msg.velocity.z = point.velocity
         msg.acceleration.x, msg.acceleration.y, msg.acceleration.z = point.acceleration
         msg.yaw = point.yaw

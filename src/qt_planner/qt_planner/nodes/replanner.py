@@ -32,6 +32,7 @@ import yaml
 
 from qt_common import qos, wire
 from qt_common.conventions import WORLD_FRAME, ns_to_stamp, quaternion_from_euler
+from qt_common.geofence import ClampedSetpoints, Geofence, excursion_message
 from qt_common.conventions import quaternion_to_ros
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
 from qt_common.node_main import main_for
@@ -72,8 +73,9 @@ class Replanner(LockstepNode, Node):
                                    'bound on |acceleration| per axis (constrained); 0: none',
                                    'm/s^2', 0.0, 100.0)
         fence = _vector(self, 'geofence', list(DEFAULT_GEOFENCE),
-                        'box x1, y1, z1, x2, y2, z2: goals outside are refused; constrained, '
-                        'also a bound on the predicted positions', 'm', 6)
+                        'box x1, y1, z1, x2, y2, z2 of (4.40): goals outside are refused, '
+                        'published set-points clamped into it; constrained, also a bound on '
+                        'the predicted positions', 'm', 6)
         self.follow_target = declare(self, 'follow_target', False,
                                      'plan toward target/odom instead of the goal')
         offset = _vector(self, 'target_offset', [0.0, 0.0, 0.0],
@@ -100,6 +102,7 @@ class Replanner(LockstepNode, Node):
                 max_acceleration=max_acceleration if max_acceleration > 0 else None,
                 geofence=(tuple(fence[:3]), tuple(fence[3:])), target_offset=tuple(offset),
                 speed=speed)
+            self.clamped = ClampedSetpoints(Geofence.from_flat(fence))
         except ValueError as error:
             raise ParameterError(f"replanner: parameters 'constrained', 'max_velocity', "
                                  f"'max_acceleration', 'geofence' refused: {error}")
@@ -222,8 +225,12 @@ class Replanner(LockstepNode, Node):
         plan = self.plan
         t = stamp / 1e9
         times = plan.times
-        position = [float(np.interp(t, times, plan.positions[:, i])) for i in range(3)]
+        wanted = [float(np.interp(t, times, plan.positions[:, i])) for i in range(3)]
         velocity = [float(np.interp(t, times, plan.velocities[:, i])) for i in range(3)]
+        position, change = self.clamped.clamp(wanted)
+        message = excursion_message(change, stamp, wanted, position)
+        if message:
+            self.get_logger().warn(message)
         msg = self.publisher.new()
         ns_to_stamp(stamp, msg.header.stamp)
         msg.header.frame_id = WORLD_FRAME
