@@ -84,6 +84,9 @@ def stamp_to_ns(stamp):
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+MAX_STAMP_NS = (2 ** 31 - 1) * 1_000_000_000  # [ns] the last builtin_interfaces/Time second
+
+
 def ns_to_stamp(ns, stamp):
     """Write ``ns`` nanoseconds into a builtin_interfaces/Time ``stamp``."""
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)

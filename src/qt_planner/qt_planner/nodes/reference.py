@@ -17,7 +17,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from qt_common import qos, wire
-from qt_common.conventions import WORLD_FRAME, ns_to_stamp, stamp_to_ns
+from qt_common.conventions import MAX_STAMP_NS, WORLD_FRAME, ns_to_stamp, stamp_to_ns
 from qt_common.geofence import ClampedSetpoints, Geofence, excursion_message
 from qt_common.lockstep import step_period_ns
 from qt_common.node_main import main_for
@@ -28,6 +28,9 @@ from qt_planner.setpoints import SetpointSequence
 
 ZERO = (0.0, 0.0, 0.0)
 LEAD_STATUS_PERIODS = 2  # lockstep: references this many status periods ahead of the plant
+# [steps] a longer status period is taken as this one: the lead then fills the lockstep QoS
+# depth (1000) and no more
+MAX_STATUS_PERIOD = 500
 
 
 class ReferencePublisher(Node):
@@ -65,6 +68,7 @@ class ReferencePublisher(Node):
         self.step_ns = step_period_ns(control_rate)
         self.end_step = round(duration * 1e9 / self.step_ns) if duration > 0 else None
         self.next_step = 0  # lockstep: the first step not published yet
+        self.refused_statuses = 0
         self.last_stamp = None
         self.publisher = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LIVELY)
         if lockstep:
@@ -73,11 +77,20 @@ class ReferencePublisher(Node):
             wire.create_subscription(self, Odometry, 'odom', self.on_odom, qos.LOCKSTEP)
 
     def on_status(self, status):
-        """Publish every reference up to two status periods after the plant's step."""
-        last = status.step + LEAD_STATUS_PERIODS * max(1, status.period_steps)
+        """Publish every reference from the plant's step up to two status periods after it
+        (none twice; a status that jumps ahead does not make this node publish the steps it
+        skipped)."""
+        lead = LEAD_STATUS_PERIODS * min(max(1, status.period_steps), MAX_STATUS_PERIOD)
+        last = status.step + lead
         if self.end_step is not None:
             last = min(last, self.end_step - 1)
-        for step in range(self.next_step, last + 1):
+        if last * self.step_ns >= MAX_STAMP_NS:
+            self.refused_statuses += 1
+            self.get_logger().error(f'refused sim/status of step {status.step}: its time does '
+                                    f'not fit a stamp ({self.refused_statuses} refused)',
+                                    throttle_duration_sec=1.0)
+            return
+        for step in range(max(self.next_step, status.step), last + 1):
             if step % self.period == 0:
                 self.publish(step * self.step_ns)
         self.next_step = max(self.next_step, last + 1)
