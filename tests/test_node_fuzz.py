@@ -1,6 +1,7 @@
 """Random messages on every input topic of the chain's nodes (hypothesis: any field value, NaN,
-+-inf, huge, negative, wrong, out-of-order and duplicate stamps): no node dies, and what it
-publishes stays finite (the allocator's motor commands within [0, 1])."""
++-inf, huge, negative, wrong, out-of-order and duplicate stamps; images of any size and
+encoding, empty ones): no node dies, and what it publishes stays finite (the allocator's motor
+commands within [0, 1])."""
 import math
 import time
 
@@ -12,8 +13,9 @@ from message_strategies import message_strategy
 from qt_common import qos
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import CameraInfo, Image
 from qt_msgs.msg import (ControlEffort, MotorCommand, SimEvent, SimStatus, SupervisorState,
-                         TrajectorySetpoint)
+                         TargetTrack, TrajectorySetpoint)
 
 EXAMPLES = 60  # per node, each a message on every input topic
 
@@ -39,6 +41,9 @@ NODES = {
                                               'follow_target:=true'],
                   {'odom': Odometry, 'goal': PoseStamped, 'target/odom': Odometry},
                   {'reference': TrajectorySetpoint}),
+    'tracker': ('qt_vision', 'tracker', ['-p', 'lockstep:=false'],
+                {'camera/image_raw': Image, 'camera/camera_info': CameraInfo},
+                {'target/track': TargetTrack}),
     'plant': ('qt_sim', 'plant', ['-p', 'command_timeout:=600.0'],
               {'motors/command': MotorCommand, 'sim/events': SimEvent},
               {'odom': Odometry, 'sim/status': SimStatus}),
