@@ -63,9 +63,14 @@ def start_node():
         processes.append(process)
         return process
     yield start
-    for process in processes:
+    for process in processes:  # a node that does not stop would cross-talk with later tests
         process.terminate()
-        process.communicate(timeout=10)
+        try:
+            process.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.communicate()
+            raise
 
 
 def spin_until(executor, condition, timeout=20.0):

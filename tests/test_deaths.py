@@ -150,3 +150,34 @@ def test_without_the_reference_the_controller_holds_it_then_lands(reference_kill
     assert z[-1] < 0.05
     log = (out / 'logs' / 'controller.log').read_text()
     assert 'reference: its publisher is lost' in log and 'landing at 0.5 m/s' in log
+
+
+@pytest.fixture(scope='module')
+def tracker_killed(tmp_path_factory):
+    out = tmp_path_factory.mktemp('tracker_killed') / 'run'
+    status, output = fly_and_kill(out, 'tracker', 'ch4_vision_circles', kill_at=6.0,
+                                  duration=9.0)
+    return out, status, output
+
+
+def test_without_the_tracker_the_pursuit_holds_its_position(tracker_killed):
+    """Given the tracker SIGKILLed at 6 s while IBVS follows the AGV (ch4_vision_circles),
+    then the controller flies on with the last track it got, which grows old: IBVS holds the
+    position where it lost the target (section 4.2's behaviour without a detection):
+    control/nominal every step, no crash, the vehicle nearly still 1 s after the loss."""
+    out, status, output = tracker_killed
+    summary = json.loads((out / 'summary.json').read_text())
+    assert status == 1 and any('tracker died' in p for p in summary['problems']), output[-3000:]
+    assert summary['crashed'] is False
+    messages = read_messages(out / 'bag', ['/control/nominal', '/sim/ground_truth',
+                                           '/target/track'])
+    assert len(messages['/control/nominal']) == 9 * 500
+    tracks = messages['/target/track']
+    assert any(m.detected for m in tracks)
+    last_track = stamps(tracks)[-1]
+    assert 5.9 < last_track < 6.1, last_track
+    t = stamps(messages['/sim/ground_truth'])
+    speed = np.array([np.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y)
+                      for m in messages['/sim/ground_truth']])
+    assert speed[t > last_track + 1.5].max() < 0.15
+    assert 'track: its publisher is lost' in (out / 'logs' / 'controller.log').read_text()

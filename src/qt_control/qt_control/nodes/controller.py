@@ -195,7 +195,9 @@ class Controller(LockstepNode, Node):
         if self.use_supervisor:
             self.subscribe_input('supervisor', SupervisorState, 'supervisor/state', qos.LIVELY)
         if self.uses_track:
-            self.subscribe_input('track', TargetTrack, 'target/track', qos.LOCKSTEP)
+            # a dead tracker: its last track is held, grows old, and the law holds position
+            self.subscribe_input('track', TargetTrack, 'target/track',
+                                 qos.LIVELY if lockstep else qos.LOCKSTEP, hold_when_lost=True)
         self.get_logger().info(f'law {law_name} for {vehicle.name} (yaw-rate mode: '
                                f'{self.emergency_law.name}), '
                                f'{"lockstep" if lockstep else "real time"}')

@@ -134,7 +134,7 @@ class Tracker(Node):
         self.frames = self.bad_frames = self.detected_frames = 0
         self.was_detected = False
         image_qos = qos.LOCKSTEP if lockstep else qos.SENSOR
-        self.publisher = wire.Publisher(self, TargetTrack, 'target/track', qos.LOCKSTEP)
+        self.publisher = wire.Publisher(self, TargetTrack, 'target/track', qos.LIVELY)
         self.create_subscription(Image, 'camera/image_raw', self.on_image, image_qos)
         self.create_subscription(CameraInfo, 'camera/camera_info', self.on_camera_info,
                                  image_qos)
