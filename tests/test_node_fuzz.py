@@ -94,7 +94,9 @@ def test_random_inputs_never_kill_a_node_nor_make_it_publish_garbage(ros_node, s
     spin_until(executor, lambda: False, 1.0)
     assert process.poll() is None, process.communicate()[0][-3000:]
     for topic, messages in published.items():
-        assert messages, f'{name} published nothing on {topic}'
+        # the replanner publishes nothing until it has a valid plan, which random states need
+        # not give
+        assert messages or name == 'replanner', f'{name} published nothing on {topic}'
         for msg in messages:
             assert all(math.isfinite(v) for v in finite_numbers(msg)), (topic, msg)
     for command in published.get('motors/command', []):
