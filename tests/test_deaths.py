@@ -18,45 +18,81 @@ from qt_bringup.bag_reader import read_messages, stamps
 
 DURATION = 6.0   # [s] simulated
 KILL_AT = 3.0    # [s] simulated
+LOE_AT = 4.5     # [s] the fault of ch5_loe40_hover
+DROPOUT = """description: hover at 1 m; the position source stops at 4 s for good
+duration: 14.0
+seed: 1
+initial_state: {position: [0.0, 0.0, 1.0], yaw: 0.0}
+setpoints: [[0.0, 0.0, 0.0, 1.0, 0.0]]
+sensors: {mocap: {}, imu: {}}
+events: [{t: 4.0, kind: odom_dropout, value: 0.0}]
+nodes: {plant: {}, reference: {}, controller: {}, allocator: {}}
+success: {no_crash: true}
+"""
+# row: (node that dies, how, scenario, kill at [s], duration [s], --set, qt run options)
+ROWS = {
+    'recorder': ('recorder', signal.SIGKILL, 'hover', KILL_AT, DURATION, (), ()),
+    'observer_killed': ('observer', signal.SIGKILL, 'ch5_loe40_hover', 2.5, 8.0, (), ()),
+    'observer_hung': ('observer', signal.SIGSTOP, 'ch5_loe40_hover', 2.5, 8.0, (), ()),
+    'reference': ('reference', signal.SIGKILL, 'hover', 3.0, 10.0,
+                  ('controller.reference_loss_land_after=2.0',), ()),
+    'tracker': ('tracker', signal.SIGKILL, 'ch4_vision_circles', 6.0, 9.0, (), ()),
+    'odom_dropout': (None, None, 'dropout', None, 14.0, (), ('--realtime',)),
+}
 
 
-def fly_and_kill(out, node, scenario='hover', kill_at=KILL_AT, duration=DURATION, settings=(),
-                 signal_number=signal.SIGKILL):
-    """Run ``scenario`` for ``duration`` with the further ``--set`` ``settings``, on the
-    suite's domain, and send ``signal_number`` (SIGKILL; SIGSTOP hangs it) to ``node`` once
-    the plant's sim/status passes ``kill_at`` [s]; the flight goes on without it. Returns
-    (exit status, output)."""
+def fly_and_kill(out, row):
+    """Fly ``ROWS[row]`` on a ROS domain of its own and send its signal (SIGKILL; SIGSTOP
+    hangs the node) to its node once the plant's sim/status passes its time; the flight goes
+    on without it. Returns (run dir, exit status, output)."""
     import rclpy
+    from qt_bringup.domains import DomainClaim
     from qt_common import qos
     from qt_msgs.msg import SimStatus
-    env = dict(os.environ, QT_RUN_FLY_ON_DEATH=node)
-    run = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'run', scenario, '--out',
-                            str(out), '--set', f'plant.duration={duration}',
-                            *[word for s in settings for word in ('--set', s)]], cwd=ROOT, env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    probe = rclpy.create_node('death_probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
-    status = []
-    probe.create_subscription(SimStatus, 'sim/status', status.append, qos.LATCHED)
-    try:
-        output = kill_node_when(run, str(out / 'params' / f'{node}.yaml'), lambda: spin_until(
-            executor, lambda: status and status[-1].step / 500.0 >= kill_at, 0.05),
-            signal_number=signal_number)
-    finally:
-        executor.shutdown()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=context)
-    return run.returncode, output
+    node, signal_number, scenario, kill_at, duration, settings, options = ROWS[row]
+    if scenario == 'dropout':
+        scenario = str(out.parent / 'dropout.yaml')
+        (out.parent / 'dropout.yaml').write_text(DROPOUT)
+    with DomainClaim(environ={}) as domain:
+        env = dict(os.environ, QT_RUN_FLY_ON_DEATH=node or '', ROS_DOMAIN_ID=str(domain.id))
+        run = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'run', scenario,
+                                '--out', str(out), '--set', f'plant.duration={duration}',
+                                *[w for s in settings for w in ('--set', s)], *options],
+                               cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+        if node is None:
+            return out, run.wait(timeout=600), run.communicate()[0]
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain.id)
+        probe = rclpy.create_node('death_probe', context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(probe)
+        status = []
+        probe.create_subscription(SimStatus, 'sim/status', status.append, qos.LATCHED)
+        try:
+            output = kill_node_when(run, str(out / 'params' / f'{node}.yaml'), lambda: (
+                spin_until(executor, lambda: status and status[-1].step / 500 >= kill_at, 0.05)),
+                signal_number=signal_number)
+        finally:
+            executor.shutdown()
+            probe.destroy_node()
+            rclpy.try_shutdown(context=context)
+    return out, run.returncode, output
 
 
 @pytest.fixture(scope='module')
-def recorder_killed(tmp_path_factory):
-    out = tmp_path_factory.mktemp('recorder_killed') / 'run'
-    status, output = fly_and_kill(out, 'recorder')
-    return out, status, output
+def deaths(tmp_path_factory):
+    """{row: (run dir, exit status, output)} of every row, flown two at a time."""
+    from concurrent.futures import ThreadPoolExecutor
+    outs = {row: tmp_path_factory.mktemp(row) / 'run' for row in ROWS}
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futures = {row: pool.submit(fly_and_kill, out, row) for row, out in outs.items()}
+        return {row: future.result() for row, future in futures.items()}
+
+
+@pytest.fixture(scope='module')
+def recorder_killed(deaths):
+    return deaths['recorder']
 
 
 def test_a_dead_recorder_fails_the_run_but_not_the_flight(recorder_killed):
@@ -81,17 +117,10 @@ def test_the_bag_of_a_dead_recorder_is_recovered_and_follows_rosbag2(recorder_ki
     assert odom[0] == 0.0 and KILL_AT - 2.5 < odom[-1] < DURATION
 
 
-LOE_AT = 4.5  # [s] the fault of ch5_loe40_hover
-
-
 @pytest.fixture(scope='module', params=['killed', 'hung'])
-def observer_gone(request, tmp_path_factory):
+def observer_gone(request, deaths):
     """ch5_loe40_hover whose observer is SIGKILLed (killed) or SIGSTOPped (hung) at 2.5 s."""
-    out = tmp_path_factory.mktemp(f'observer_{request.param}') / 'run'
-    signal_number = signal.SIGKILL if request.param == 'killed' else signal.SIGSTOP
-    status, output = fly_and_kill(out, 'observer', 'ch5_loe40_hover', kill_at=2.5,
-                                  duration=8.0, signal_number=signal_number)
-    return request.param, out, status, output
+    return (request.param, *deaths[f'observer_{request.param}'])
 
 
 def test_without_the_observer_the_plain_law_flies_on(observer_gone):
@@ -113,18 +142,15 @@ def test_without_the_observer_the_plain_law_flies_on(observer_gone):
     assert not any(m.safe_fallback for m in commands)
     assert len(messages['/control/nominal']) == 8 * 500
     last_state = stamps(messages['/supervisor/state'])[-1]
-    assert 2.5 <= last_state < 2.6, last_state
+    assert 2.4 < last_state < 2.6, last_state  # the observer runs beside the plant
     assert 'supervisor: its publisher is lost' in (out / 'logs' / 'controller.log').read_text()
     allocator_log = (out / 'logs' / 'allocator.log').read_text()
     assert 'compensation: its publisher is lost' in allocator_log
 
 
 @pytest.fixture(scope='module')
-def reference_killed(tmp_path_factory):
-    out = tmp_path_factory.mktemp('reference_killed') / 'run'
-    status, output = fly_and_kill(out, 'reference', kill_at=3.0, duration=10.0,
-                                  settings=['controller.reference_loss_land_after=2.0'])
-    return out, status, output
+def reference_killed(deaths):
+    return deaths['reference']
 
 
 def test_without_the_reference_the_controller_holds_it_then_lands(reference_killed):
@@ -153,11 +179,8 @@ def test_without_the_reference_the_controller_holds_it_then_lands(reference_kill
 
 
 @pytest.fixture(scope='module')
-def tracker_killed(tmp_path_factory):
-    out = tmp_path_factory.mktemp('tracker_killed') / 'run'
-    status, output = fly_and_kill(out, 'tracker', 'ch4_vision_circles', kill_at=6.0,
-                                  duration=9.0)
-    return out, status, output
+def tracker_killed(deaths):
+    return deaths['tracker']
 
 
 def test_without_the_tracker_the_pursuit_holds_its_position(tracker_killed):
@@ -181,3 +204,22 @@ def test_without_the_tracker_the_pursuit_holds_its_position(tracker_killed):
                       for m in messages['/sim/ground_truth']])
     assert speed[t > last_track + 1.5].max() < 0.15
     assert 'track: its publisher is lost' in (out / 'logs' / 'controller.log').read_text()
+
+
+def test_without_odom_in_real_time_the_allocator_lands_on_the_imu(deaths):
+    """Given a real-time hover at 1 m whose position source stops at 4 s, then after
+    odom_timeout the allocator levels the vehicle on the IMU and sinks at 0.3 m/s on the
+    vertical speed it integrates from the accelerometer, sees the touchdown (that speed back
+    to zero) and stops the motors: no crash, a gentle touchdown, on the ground at the end
+    (outcomes only: the run is on the wall clock)."""
+    out, status, output = deaths['odom_dropout']
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['crashed'] is False and summary['max_impact_speed'] < 0.6, output[-3000:]
+    messages = read_messages(out / 'bag', ['/sim/ground_truth', '/motors/command', '/odom'])
+    assert stamps(messages['/odom'])[-1] < 4.0
+    z = [m.pose.pose.position.z for m in messages['/sim/ground_truth']]
+    assert z[-1] < 0.05
+    last = messages['/motors/command'][-1]
+    assert last.safe_fallback and list(last.command) == [0.0] * 4, last
+    log = (out / 'logs' / 'allocator.log').read_text()
+    assert 'level descent at 0.3 m/s on the IMU' in log and 'motors stopped' in log

@@ -412,3 +412,27 @@ def test_a_bad_quadratic_drag_is_refused_naming_it(tmp_path, value):
     path.write_text(text)
     with pytest.raises(ValueError, match='quadratic_drag'):
         load_vehicle(str(path))
+
+
+def test_the_mean_specific_force_integrates_to_the_velocity_change_touchdown_included():
+    """Given a vehicle dropped from 0.3 m with the motors off, sampled every 2 ms with the
+    mean specific force (the IMU's), then gravity-free flight reads about 0, the integral of
+    (R f - g) follows the world vertical speed during the fall, and comes back to 0 at the
+    touchdown, which the instant specific force does not see."""
+    from qt_common.conventions import rotation_matrix
+    sim = Quadrotor(load_vehicle('ardrone2'), position=(0.0, 0.0, 0.3))
+    integrated, instant = 0.0, 0.0
+    for k in range(200):
+        sim.start_interval()
+        sim.step(0.001)
+        sim.step(0.001)
+        r = rotation_matrix(sim.quaternion)
+        mean, now = sim.mean_specific_force(), sim.specific_force
+        integrated += 0.002 * (sum(r[2][i] * mean[i] for i in range(3)) - GRAVITY)
+        instant += 0.002 * (sum(r[2][i] * now[i] for i in range(3)) - GRAVITY)
+        if k == 100:
+            assert not sim.on_ground
+            assert integrated == pytest.approx(sim.velocity[2], abs=1e-3)
+    assert sim.on_ground and sim.velocity[2] == 0.0
+    assert integrated == pytest.approx(0.0, abs=1e-3)
+    assert instant < -2.0  # the touchdown is missed: about the impact speed, 2.4 m/s

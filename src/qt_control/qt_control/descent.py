@@ -82,18 +82,64 @@ def descent_wrench(state, vehicle, gains=DescentGains()):
     z, vz = state.position[2], state.velocity[2]
     if z < gains.landed_height and abs(vz) < gains.landed_speed:
         return Descent((0.0, 0.0, 0.0, 0.0), True, 0.0, _tilt(state.quaternion)[0])
-    tilt, axis_x, axis_y = _tilt(state.quaternion)
-    p, q, r = state.angular_velocity
-    ixx, iyy, izz = vehicle.inertia
-    torque_x = ixx * (gains.attitude_kp * tilt * axis_x - gains.attitude_kd * p)
-    torque_y = iyy * (gains.attitude_kp * tilt * axis_y - gains.attitude_kd * q)
-    torque_z = izz * (-gains.yaw_rate_kd * r)
+    tilt, (torque_x, torque_y, torque_z) = level_torques(state.quaternion,
+                                                         state.angular_velocity, vehicle, gains)
     wanted = -sink_rate(z, gains)
     accel = gains.vertical_gain * (wanted - vz)
     cos_tilt = max(gains.min_cos_tilt, math.cos(tilt))
     thrust = vehicle.mass * (GRAVITY + accel) / cos_tilt
     thrust = min(gains.max_thrust_ratio * weight, max(0.0, thrust))
     return Descent((thrust, torque_x, torque_y, torque_z), False, wanted, tilt)
+
+
+def level_torques(quaternion, angular_velocity, vehicle, gains):
+    """(tilt [rad], torques [N m]) of the PD loop that levels the vehicle: on the tilt about
+    the axis that rotates body z back up, on the roll and pitch rates; the yaw rate damped."""
+    tilt, axis_x, axis_y = _tilt(quaternion)
+    p, q, r = angular_velocity
+    ixx, iyy, izz = vehicle.inertia
+    return tilt, (ixx * (gains.attitude_kp * tilt * axis_x - gains.attitude_kd * p),
+                  iyy * (gains.attitude_kp * tilt * axis_y - gains.attitude_kd * q),
+                  izz * (-gains.yaw_rate_kd * r))
+
+
+class ImuDescent:
+    """A descent without position (odom lost), on the IMU alone, as PX4 lands without a
+    position estimate: level (:func:`level_torques` on the IMU's attitude and rates) and a
+    vertical speed loop on the speed integrated from the specific force (rotated to the world
+    with the IMU's attitude, gravity removed; it drifts with the accelerometer's bias). Landed
+    once that speed came back to about zero (the impact stops it) with the rates near zero for
+    ``hold`` seconds, after at least ``min_descent`` seconds: the caller then stops the motors.
+    """
+
+    def __init__(self, vehicle, speed=0.3, gains=DescentGains(), still_speed=0.1,
+                 still_rate=0.3, hold=0.5, min_descent=1.0):
+        self.vehicle, self.speed, self.gains = vehicle, speed, gains
+        self.still_speed, self.still_rate = still_speed, still_rate
+        self.hold, self.min_descent = hold, min_descent
+        self.vertical_speed = 0.0   # [m/s] integrated since the descent began (from hover)
+        self.landed = False
+        self._elapsed = self._still = 0.0
+
+    def update(self, dt, quaternion, specific_force, angular_velocity):
+        """One IMU sample ``dt`` [s] after the last: the wrench (u1 [N], tau [N m])."""
+        R = rotation_matrix(quaternion)
+        vertical = sum(R[2][i] * specific_force[i] for i in range(3)) - GRAVITY
+        self.vertical_speed += vertical * dt
+        self._elapsed += dt
+        still = (abs(self.vertical_speed) < self.still_speed
+                 and max(abs(w) for w in angular_velocity) < self.still_rate)
+        self._still = self._still + dt if still else 0.0
+        if self._elapsed > self.min_descent and self._still >= self.hold:
+            self.landed = True
+        if self.landed:
+            return (0.0, 0.0, 0.0, 0.0)
+        gains, mass = self.gains, self.vehicle.mass
+        tilt, torques = level_torques(quaternion, angular_velocity, self.vehicle, gains)
+        accel = gains.vertical_gain * (-self.speed - self.vertical_speed)
+        thrust = mass * (GRAVITY + accel) / max(gains.min_cos_tilt, math.cos(tilt))
+        thrust = min(gains.max_thrust_ratio * mass * GRAVITY, max(0.0, thrust))
+        return (thrust, *torques)
 
 
 def _tilt(quaternion):

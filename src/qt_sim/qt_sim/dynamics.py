@@ -179,6 +179,7 @@ class Quadrotor:
         self._payload_offset = (0.0, 0.0, 0.0)
         self._update_mass_properties()
         self._time = 0.0
+        self._interval_start = None  # (time, world velocity) of start_interval
         self._impact_speed = 0.0
         self._crashed = False
         self._crash_reason = ''
@@ -229,6 +230,25 @@ class Quadrotor:
         if self._specific_force is None:
             self._specific_force = self._compute_specific_force(*self._specific_force_source)
         return self._specific_force
+
+    def start_interval(self):
+        """Start the interval :meth:`mean_specific_force` averages over (an IMU sample)."""
+        self._interval_start = (self._time, tuple(self._s[_VEL:_VEL + 3]))
+
+    def mean_specific_force(self):
+        """Accelerometer reading [m/s^2] in ``base_link`` averaged over the interval since
+        :meth:`start_interval`: R^T (dv/dt + g e3), dv the change of the world velocity, R the
+        attitude at its end. Unlike :attr:`specific_force` it sees what stops or kicks the
+        vehicle within a step (a touchdown, a push), as an IMU's delta-velocity does, so that
+        integrated it gives the velocity change; before any interval, the instant value."""
+        start = self._interval_start
+        if start is None or self._time <= start[0]:
+            return self.specific_force
+        t0, v0 = start
+        r = rotation_matrix(self._s[_QUAT:_QUAT + 4])
+        a = [(v - w) / (self._time - t0) for v, w in zip(self._s[_VEL:_VEL + 3], v0)]
+        a[2] += GRAVITY
+        return tuple(r[0][i] * a[0] + r[1][i] * a[1] + r[2][i] * a[2] for i in range(3))
 
     @property
     def mass(self):

@@ -10,7 +10,8 @@ from qt_common.conventions import MOTOR_COUNT
 from qt_msgs.msg import SimEvent
 
 KINDS = {'rotor_loss': SimEvent.ROTOR_LOSS, 'wind': SimEvent.WIND,
-         'mass_change': SimEvent.MASS_CHANGE, 'push': SimEvent.PUSH}
+         'mass_change': SimEvent.MASS_CHANGE, 'push': SimEvent.PUSH,
+         'odom_dropout': SimEvent.ODOM_DROPOUT}
 MAX_PAYLOAD = 5.0      # [kg]
 MAX_OFFSET = 1.0       # [m] payload offset from the centre of mass
 MAX_IMPULSE = 50.0     # [N s]
@@ -52,6 +53,10 @@ def check_event(kind, rotor, value, vector, ramp_duration):
     elif kind == SimEvent.PUSH:
         if _norm(vector) > MAX_IMPULSE:
             raise EventError(f'impulse {_norm(vector):.1f} N s exceeds {MAX_IMPULSE} N s')
+    elif kind == SimEvent.ODOM_DROPOUT:
+        if value < 0:
+            raise EventError(f'odom dropout of {value} s: the duration must be >= 0 (0: to the '
+                             f'end)')
     else:
         raise EventError(f'unknown event kind {kind}')
     if ramp_duration > 0 and kind != SimEvent.ROTOR_LOSS:
@@ -65,6 +70,7 @@ class EventApplier:
         self.model = model
         self.wind = (0.0, 0.0, 0.0)  # [m/s] the wind set by events, added to the wind models'
         self._ramps = {}  # rotor index -> (start time, start value, end value, duration)
+        self._odom_dropout = None  # (start, end) [s] of a position-source dropout
 
     def apply(self, t, kind, rotor=0, value=0.0, vector=(0.0, 0.0, 0.0), ramp_duration=0.0):
         """Validate and apply an event at simulated time ``t`` [s]; return a description."""
@@ -86,12 +92,20 @@ class EventApplier:
         if kind == SimEvent.MASS_CHANGE:
             model.set_payload(value, vector)
             return f'payload {value} kg at {vector} m'
+        if kind == SimEvent.ODOM_DROPOUT:
+            self._odom_dropout = (t, t + value if value > 0 else math.inf)
+            return f'odom stops for {value:g} s' if value > 0 else 'odom stops'
         model.apply_impulse(vector)
         return f'push {vector} N s'
 
     def apply_message(self, t, msg):
         return self.apply(t, msg.kind, msg.rotor, msg.value,
                           (msg.vector.x, msg.vector.y, msg.vector.z), msg.ramp_duration)
+
+    def odom_lost(self, t):
+        """True while a dropout keeps the position source silent at ``t`` [s]."""
+        dropout = self._odom_dropout
+        return dropout is not None and dropout[0] <= t + 1e-12 < dropout[1]
 
     def update(self, t):
         """Advance the rotor-loss ramps to simulated time ``t`` [s]."""

@@ -32,13 +32,15 @@ from qt_common import qos, wire
 from qt_common.conventions import MOTOR_COUNT
 from qt_common.node_main import main_for
 from qt_common.params import declare, declare_vehicle
-from qt_common.lockstep import LOSS_CONFIRM, LockstepNode, LockstepSync, LostPublishers
+from qt_common.lockstep import LOCKSTEP_TIMEOUT, LOSS_CONFIRM, LockstepNode, LockstepSync
+from qt_common.lockstep import LostPublishers
 from qt_common.lockstep import StampedInput, step_period_ns
-from qt_common.conventions import stamp_to_ns
+from qt_common.conventions import quaternion_from_ros, stamp_to_ns
 from qt_common.state import state_from_odometry
 from qt_control.allocation import MODES, AllocationError, MotorAllocator
-from qt_control.descent import DescentGains, descent_wrench
+from qt_control.descent import DescentGains, ImuDescent, descent_wrench
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Imu
 from qt_msgs.msg import ControlEffort, MotorCommand, SupervisorState
 
 
@@ -61,14 +63,25 @@ class Allocator(LockstepNode, Node):
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         lockstep = declare(self, 'lockstep', True, 'wait for the inputs stamped t_k')
         self.declare_input_timeout()
+        # As long as the lockstep waits: a live controller may be waiting that long itself, for
+        # an input whose publisher died (seen: 3.9 s to confirm a death with two graphs at once)
         self.controller_timeout = declare(
-            self, 'controller_timeout', 3.0, 'wall time without control/nominal from a live '
-            '(hung) controller, while a state waits for its command, before the controlled '
-            'descent takes over (a lost controller is detected by liveliness)', 's', 0.05, 60.0)
+            self, 'controller_timeout', LOCKSTEP_TIMEOUT, 'wall time without control/nominal '
+            'from a live (hung) controller, while a state waits for its command, before the '
+            'controlled descent takes over (a lost controller is detected by liveliness)', 's',
+            0.05, 600.0)
         descent_speed = declare(self, 'descent_speed', 0.5,
                                 'sink rate of the controlled descent', 'm/s', 0.1, 2.0)
         self.descent_gains = DescentGains(speed=descent_speed,
                                           touchdown_speed=min(0.2, descent_speed))
+        self.odom_timeout = declare(self, 'odom_timeout', 0.3, 'real time: odom silent this '
+                                    'long (wall) starts the descent on the IMU', 's', 0.01, 60.0)
+        self.blind_speed = declare(self, 'blind_descent_speed', 0.3,
+                                   'sink rate of the descent on the IMU', 'm/s', 0.05, 2.0)
+        self.lockstep = lockstep
+        self.last_odom = None    # wall time of the last odom (real time)
+        self.blind = None        # the ImuDescent while odom is lost
+        self.last_imu = None     # [ns] stamp of the last imu taken
         self.vehicle = vehicle
         self.allocator = MotorAllocator(vehicle)
         self.effectiveness = (1.0,) * MOTOR_COUNT
@@ -97,6 +110,8 @@ class Allocator(LockstepNode, Node):
                 liveliness=lambda info: self.lost_controller.update('controller', info)))
         self.odom_subscription = wire.create_subscription(self, Odometry, 'odom', self.on_odom,
                                                           qos.LOCKSTEP)
+        if not lockstep:  # best effort: matches a vehicle driver's IMU as well as the plant's
+            wire.create_subscription(self, Imu, 'imu', self.on_imu, qos.SENSOR)
         if self.use_observer:
             self.subscribe_input('compensation', ControlEffort, 'control/compensation',
                                  qos.LIVELY)
@@ -146,6 +161,10 @@ class Allocator(LockstepNode, Node):
 
 
     def on_odom(self, msg):
+        self.last_odom = time.monotonic()
+        if self.blind is not None:
+            self.blind = None
+            self.get_logger().warn('odom again: the descent on the IMU ended')
         stamp = stamp_to_ns(msg.header.stamp)
         if stamp <= self.last_answered:
             return
@@ -154,6 +173,44 @@ class Allocator(LockstepNode, Node):
             self.pending.popitem(last=False)
         if self.descending:
             self.answer_pending()
+
+    def on_imu(self, msg):
+        """Real time: while odom is lost, answer each IMU sample with the descent on the IMU."""
+        stamp = stamp_to_ns(msg.header.stamp)
+        dt = 0.0 if self.last_imu is None else max(0.0, (stamp - self.last_imu) * 1e-9)
+        self.last_imu = stamp
+        lost = (self.last_odom is not None
+                and time.monotonic() - self.last_odom > self.odom_timeout)
+        if not lost:
+            return
+        if self.blind is None:
+            self.blind = ImuDescent(self.vehicle, self.blind_speed, self.descent_gains)
+            self.blind_landed_logged = False
+            self.get_logger().error(f'no odom for {self.odom_timeout:g} s: level descent at '
+                                    f'{self.blind_speed:g} m/s on the IMU')
+            dt = 0.0
+        a, w = msg.linear_acceleration, msg.angular_velocity
+        wrench = self.blind.update(dt, quaternion_from_ros(msg.orientation), (a.x, a.y, a.z),
+                                   (w.x, w.y, w.z))
+        cmd = self.publisher.new()
+        cmd.header.stamp = msg.header.stamp
+        cmd.header.frame_id = 'base_link'
+        cmd.mode, cmd.safe_fallback = self.mode, True
+        cmd.scale = [1.0] * MOTOR_COUNT
+        if self.blind.landed:
+            if not self.blind_landed_logged:
+                self.blind_landed_logged = True
+                self.get_logger().error('descent on the IMU: on the ground, motors stopped')
+            cmd.command, cmd.status = [0.0] * MOTOR_COUNT, 'odom lost: landed on the IMU'
+        else:
+            try:
+                allocation = self.allocator.allocate(list(wrench), self.mode)
+                cmd.command = [min(1.0, max(0.0, c)) if math.isfinite(c) else 0.0
+                               for c in allocation.command]
+            except AllocationError:
+                cmd.command = list(self.descent_command)
+            cmd.status = f'odom lost: level descent at {self.blind_speed:g} m/s on the IMU'
+        self.publisher.publish(cmd)
 
     def on_idle(self):
         super().on_idle()

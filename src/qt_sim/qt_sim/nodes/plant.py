@@ -72,7 +72,8 @@ class Plant(Node):
 
         schedule = declare(self, 'schedule', '[]',
                            'scheduled events, a YAML list of {t, kind, rotor, value, vector, '
-                           'ramp_duration} (kinds: rotor_loss, wind, mass_change, push)')
+                           'ramp_duration} (kinds: rotor_loss, wind, mass_change, push, '
+                           'odom_dropout)')
         try:
             self.schedule = parse_schedule(yaml.safe_load(schedule) or [])
         except (EventError, yaml.YAMLError, TypeError, ValueError) as error:
@@ -166,9 +167,11 @@ class Plant(Node):
         self.publish_state()
 
     def advance(self):
-        """Integrate one control step with the held command, then publish the new state."""
+        """Integrate one control step with the held command, then publish the new state (the
+        IMU's specific force averaged over the step, pushes and touchdowns included)."""
         if not self.lockstep and self.command_stamp != self.stamp_ns:
             self.stale_commands += 1
+        self.model.start_interval()
         for _ in range(self.substeps):
             self.model.step(self.dt, self.command)
         self.step += 1
@@ -203,7 +206,8 @@ class Plant(Node):
             if self.sensors.mocap is not None:
                 self.truth_pub.publish(fill_odometry(self.truth_msg, state))
                 state = VehicleState(stamp, *self.sensors.mocap.measure(*state[1:]))
-            self.odom_pub.publish(fill_odometry(self.odom_msg, state))
+            if not self.events.odom_lost(stamp / 1e9):
+                self.odom_pub.publish(fill_odometry(self.odom_msg, state))
             self.imu_pub.publish(self.fill_imu(stamp))
             if self.target is not None and self.step % self.steps_per_target == 0:
                 self.target_pub.publish(self.target_odometry(stamp))
@@ -262,7 +266,7 @@ class Plant(Node):
         msg = self.imu_msg
         ns_to_stamp(stamp, msg.header.stamp)
         quaternion_to_ros(self.model.quaternion, msg.orientation)
-        rates, force = self.model.angular_velocity, self.model.specific_force
+        rates, force = self.model.angular_velocity, self.model.mean_specific_force()
         if self.sensors.imu is not None:
             rates, force = self.sensors.imu.measure(rates, force)
         g, a = msg.angular_velocity, msg.linear_acceleration
