@@ -11,7 +11,8 @@ import pytest
 from qt_common.conventions import GRAVITY, quaternion_from_euler
 from qt_common.vehicle import load_vehicle
 from qt_control.allocation import MotorAllocator
-from qt_control.descent import DescentGains, descent_wrench, landing_override, sink_rate
+from qt_control.descent import DescentGains, ImuDescent, descent_wrench, landing_override
+from qt_control.descent import sink_rate
 from plant_loop import RATE, airborne, hold, state_at, state_of
 
 VEHICLE = load_vehicle('ardrone2')
@@ -162,3 +163,30 @@ def test_landing_override_sinks_at_the_descent_rate_with_the_flare_and_stops_on_
     assert down.motors_off and down.velocity == (0.0, 0.0, 0.0)
     bouncing = landing_override((1.0, 2.0, 3.0), (1.0, 2.0, 0.01), (0.0, 0.0, -0.5), gains)
     assert not bouncing.motors_off
+
+
+def test_the_descent_on_the_imu_sinks_slowly_level_and_stops_on_the_ground():
+    """Given the vehicle hovering at 1 m, tilted 10 deg, when only its IMU is used (attitude,
+    rates, the specific force averaged over each 2 ms step), then the descent levels it,
+    sinks at about 0.3 m/s, touches down below 0.5 m/s, sees the touchdown and stops the
+    motors."""
+    vehicle = load_vehicle('ardrone2')
+    sim = airborne(vehicle, (0.0, 0.0, 1.0), quaternion=quaternion_from_euler(0.17, 0.0, 0.0))
+    descent = ImuDescent(vehicle, speed=0.3)
+    allocator = MotorAllocator(vehicle)
+    speeds, landed_at = [], None
+    for k in range(int(8 * RATE)):
+        wrench = descent.update(1.0 / RATE, sim.quaternion, sim.mean_specific_force(),
+                                sim.angular_velocity)
+        if descent.landed and landed_at is None:
+            landed_at = k / RATE
+        command = [min(1.0, max(0.0, c)) for c in allocator.allocate(list(wrench), 'clip').command]
+        sim.start_interval()
+        hold(sim, command)
+        if 1.0 < k / RATE and not sim.on_ground:
+            speeds.append(sim.velocity[2])
+    assert landed_at is not None and sim.on_ground and not sim.crashed
+    assert np.median(speeds) == pytest.approx(-0.3, abs=0.05)
+    assert sim.impact_speed < 0.5
+    assert wrench == (0.0, 0.0, 0.0, 0.0)
+    assert abs(sim.velocity[2]) < 1e-9 and max(abs(w) for w in sim.angular_velocity) < 0.3
