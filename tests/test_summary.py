@@ -3,7 +3,7 @@ from types import SimpleNamespace
 
 from qt_common.conventions import ns_to_stamp
 from qt_common.lockstep import step_period_ns
-from qt_bringup.summary import lockstep_problems
+from qt_bringup.summary import lockstep_problems as problems_of_stamps
 
 STEP = step_period_ns(250.0)
 DURATION = 2.0              # [s]: steps 0..499 carry a state, t_500 = 2 s is the end
@@ -25,6 +25,13 @@ def complete_run():
             '/motors/command': [command(k) for k in range(STEPS)],
             '/target/odom': [stamped(k) for k in range(0, STEPS, 5)],
             '/sim/status': [stamped(STEPS, command_timeouts=0)]}
+
+
+def lockstep_problems(messages, duration):
+    """The summary's check on messages given decoded: their header stamps, the rest as is."""
+    stamps = {topic: [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                      for m in msgs] for topic, msgs in messages.items()}
+    return problems_of_stamps(stamps, messages, duration)
 
 
 def test_a_complete_run_has_no_problem():

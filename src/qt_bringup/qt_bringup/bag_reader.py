@@ -45,13 +45,27 @@ def read_raw_with_types(bag_dir, topics=None):
     return result
 
 
-def stamps_and_log_times(bag_dir, topic):
-    """(header stamps [ns], log times [ns]) of a topic whose messages start with a
-    std_msgs/Header, as int64 arrays in recorded order (the payloads are not decoded)."""
-    pairs = [(header_stamp_ns(raw), log_time)
-             for _, _, log_time, raw, _ in _records(bag_dir, [topic])]
-    array = np.array(pairs, dtype=np.int64).reshape(-1, 2)
-    return array[:, 0], array[:, 1]
+def read_for_summary(bag_dir, decoded, stamped):
+    """What a run's summary reads, in one pass over the bag (opening one costs half a second):
+    ({topic: [decoded message]} of ``decoded``, {topic: (header stamps [ns], log times [ns])}
+    as int64 arrays of ``stamped`` (messages starting with a std_msgs/Header; their payloads
+    are not decoded), {topic: message count} of every topic)."""
+    messages, stamps, counts = {}, {}, {}
+    wanted = set(decoded) | set(stamped)
+    with AnyReader([Path(bag_dir)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for connection in reader.connections:
+            counts[connection.topic] = counts.get(connection.topic, 0) + connection.msgcount
+        connections = [c for c in reader.connections if c.topic in wanted]
+        for connection, log_time, raw in reader.messages(connections=connections):
+            topic = connection.topic
+            if topic in decoded:
+                messages.setdefault(topic, []).append(
+                    reader.deserialize(raw, connection.msgtype))
+            if topic in stamped:
+                stamps.setdefault(topic, []).append((header_stamp_ns(raw), log_time))
+    stamps = {topic: tuple(np.array(pairs, dtype=np.int64).reshape(-1, 2).T)
+              for topic, pairs in stamps.items()}
+    return messages, stamps, dict(sorted(counts.items()))
 
 
 def stamps(messages):

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 
-from qt_bringup.bag_reader import position_errors, read_messages, stamps, stamps_and_log_times
+from qt_bringup.bag_reader import position_errors, read_for_summary, stamps
 from qt_common.conventions import stamp_to_ns
 
 MODE_NAMES = {0: 'SAFE', 1: 'EMERGENCY', 2: 'SAFE_ZONE', 3: 'LANDING', 4: 'LANDED'}
@@ -12,6 +12,10 @@ MODE_NAMES = {0: 'SAFE', 1: 'EMERGENCY', 2: 'SAFE_ZONE', 3: 'LANDING', 4: 'LANDE
 GRID_TOPICS = ('/odom', '/imu', '/sim/ground_truth', '/reference', '/control/nominal',
                '/control/compensation', '/supervisor/state', '/observer/disturbance',
                '/observer/rotor_faults', '/motors/command', '/target/odom', '/camera/image_raw')
+# The topics a summary decodes (the others are only counted, and the grid topics' stamps read
+# from their headers): decoding costs about 35 µs a message
+DECODED_TOPICS = ('/sim/status', '/supervisor/state', '/sim/ground_truth', '/odom',
+                  '/reference', '/motors/command')
 
 
 def _round(value, digits=5):
@@ -30,7 +34,6 @@ def flight_figures(messages, events=()):
         'command_timeouts': int(last.command_timeouts) if last else None,
         'modes_entered': sorted({MODE_NAMES.get(m.mode, str(m.mode))
                                  for m in messages.get('/supervisor/state', [])}),
-        'message_counts': {topic: len(msgs) for topic, msgs in sorted(messages.items())},
     }
     # Errors are measured on the true state when the plant published it (noisy odom otherwise).
     odometry = messages.get('/sim/ground_truth') or messages.get('/odom', [])
@@ -94,18 +97,19 @@ def check_criteria(success, figures):
     return results
 
 
-def lockstep_problems(messages, duration):
+def lockstep_problems(stamps_by_topic, messages, duration):
     """What in a lockstep run's messages breaks "same scenario and seed, same bag".
 
-    A grid topic (GRID_TOPICS) with a gap or without its messages up to ``duration`` [s] (the
-    recorder lost them, or a node stopped), plant command timeouts (it held the last command
-    on the wall clock) and motor commands that are the allocator's safe fallback (its
-    wall-clock watchdog, or bad inputs).
+    A grid topic (GRID_TOPICS; ``stamps_by_topic``: its header stamps [ns] in recorded order)
+    with a gap or without its messages up to ``duration`` [s] (the recorder lost them, or a
+    node stopped), plant command timeouts (it held the last command on the wall clock) and
+    motor commands that are the allocator's safe fallback (its wall-clock watchdog, or bad
+    inputs); ``messages`` holds the decoded /sim/status and /motors/command.
     """
     end = round(duration * 1e9)  # t_N: the state after the last command
     problems, incomplete = [], []
     for topic in GRID_TOPICS:
-        t = np.array([stamp_to_ns(m.header.stamp) for m in messages.get(topic, [])])
+        t = np.asarray(stamps_by_topic.get(topic, ()), dtype=np.int64)
         if len(t) < 2:
             continue
         period = int(np.diff(t).min())
@@ -129,17 +133,19 @@ def lockstep_problems(messages, duration):
     return problems
 
 
-def realtime_figures(bag_dir, control_rate, stale_commands):
+def realtime_figures(stamps_by_topic, control_rate, stale_commands):
     """How a real-time run kept its period, from the recorder's receive times (log times).
 
+    ``stamps_by_topic``: {topic: (header stamps, log times) [ns]} (bag_reader.read_for_summary).
     The chain latency of step k is the receive time of ``motors/command`` stamped t_k minus
     that of ``odom`` stamped t_k; a step answered within the period has its command before the
     next state is due. ``stale_commands`` is the plant's count of steps integrated with a
     command that did not answer the state they started from.
     """
     period_ns = round(1e9 / control_rate)
-    odom_stamps, odom_times = stamps_and_log_times(bag_dir, '/odom')
-    command_stamps, command_times = stamps_and_log_times(bag_dir, '/motors/command')
+    empty = (np.zeros(0, dtype=np.int64),) * 2
+    odom_stamps, odom_times = stamps_by_topic.get('/odom', empty)
+    command_stamps, command_times = stamps_by_topic.get('/motors/command', empty)
     received = dict(zip(command_stamps.tolist(), command_times.tolist()))
     latencies = np.array([received[s] - t for s, t in zip(odom_stamps.tolist(),
                                                           odom_times.tolist()) if s in received])
@@ -181,14 +187,17 @@ def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None,
     figures = {}
     if bag_dir is not None:
         try:
-            messages = read_messages(bag_dir)
+            messages, stamped, counts = read_for_summary(bag_dir, DECODED_TOPICS, GRID_TOPICS)
             figures = flight_figures(messages, scenario['events'])
+            figures['message_counts'] = counts
             if lockstep and not interrupted:
-                summary['problems'] += lockstep_problems(messages, scenario['duration'])
+                summary['problems'] += lockstep_problems(
+                    {topic: pair[0] for topic, pair in stamped.items()}, messages,
+                    scenario['duration'])
             if not lockstep:
                 statuses = messages.get('/sim/status', [])
                 stale = int(statuses[-1].stale_commands) if statuses else None
-                summary['realtime'] = realtime_figures(bag_dir, scenario['control_rate'], stale)
+                summary['realtime'] = realtime_figures(stamped, scenario['control_rate'], stale)
                 found = realtime_warnings(summary['realtime'])
                 summary['problems' if strict_realtime else 'warnings'] += found
         except Exception as error:  # noqa: BLE001 - an unreadable bag is a result to report
