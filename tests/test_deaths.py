@@ -19,25 +19,28 @@ from qt_bringup.bag_reader import read_messages, stamps
 DURATION = 6.0   # [s] simulated
 KILL_AT = 3.0    # [s] simulated
 LOE_AT = 4.5     # [s] the fault of ch5_loe40_hover
-DROPOUT = """description: hover at 1 m; the position source stops at 4 s for good
-duration: 14.0
+OBSERVER_FLIGHT = 6.0  # [s] 1.5 s through the fault
+DROPOUT = """description: hover at 1 m; the position source stops at 2 s for good
+duration: 9.0
 seed: 1
 initial_state: {position: [0.0, 0.0, 1.0], yaw: 0.0}
 setpoints: [[0.0, 0.0, 0.0, 1.0, 0.0]]
 sensors: {mocap: {}, imu: {}}
-events: [{t: 4.0, kind: odom_dropout, value: 0.0}]
+events: [{t: 2.0, kind: odom_dropout, value: 0.0}]
 nodes: {plant: {}, reference: {}, controller: {}, allocator: {}}
 success: {no_crash: true}
 """
 # row: (node that dies, how, scenario, kill at [s], duration [s], --set, qt run options)
 ROWS = {
     'recorder': ('recorder', signal.SIGKILL, 'hover', KILL_AT, DURATION, (), ()),
-    'observer_killed': ('observer', signal.SIGKILL, 'ch5_loe40_hover', 2.5, 8.0, (), ()),
-    'observer_hung': ('observer', signal.SIGSTOP, 'ch5_loe40_hover', 2.5, 8.0, (), ()),
-    'reference': ('reference', signal.SIGKILL, 'hover', 3.0, 10.0,
-                  ('controller.reference_loss_land_after=2.0',), ()),
+    'observer_killed': ('observer', signal.SIGKILL, 'ch5_loe40_hover', 2.5, OBSERVER_FLIGHT, (),
+                        ()),
+    'observer_hung': ('observer', signal.SIGSTOP, 'ch5_loe40_hover', 2.5, OBSERVER_FLIGHT, (),
+                      ()),
+    'reference': ('reference', signal.SIGKILL, 'hover', 3.0, 8.0,
+                  ('controller.reference_loss_land_after=1.0',), ()),
     'tracker': ('tracker', signal.SIGKILL, 'ch4_vision_circles', 6.0, 9.0, (), ()),
-    'odom_dropout': (None, None, 'dropout', None, 14.0, (), ('--realtime',)),
+    'odom_dropout': (None, None, 'dropout', None, 9.0, (), ('--realtime',)),
 }
 
 
@@ -138,9 +141,9 @@ def test_without_the_observer_the_plain_law_flies_on(observer_gone):
                                            '/supervisor/state'])
     commands = messages['/motors/command']
     t = stamps(commands)
-    assert len(commands) == 8 * 500 and np.allclose(np.diff(t), 0.002)
+    assert len(commands) == OBSERVER_FLIGHT * 500 and np.allclose(np.diff(t), 0.002)
     assert not any(m.safe_fallback for m in commands)
-    assert len(messages['/control/nominal']) == 8 * 500
+    assert len(messages['/control/nominal']) == OBSERVER_FLIGHT * 500
     last_state = stamps(messages['/supervisor/state'])[-1]
     assert 2.4 < last_state < 2.6, last_state  # the observer runs beside the plant
     assert 'supervisor: its publisher is lost' in (out / 'logs' / 'controller.log').read_text()
@@ -155,7 +158,7 @@ def reference_killed(deaths):
 
 def test_without_the_reference_the_controller_holds_it_then_lands(reference_killed):
     """Given the reference node SIGKILLed at 3 s of a hover at 1 m, then the
-    controller flies its last reference on (the vehicle holds 1 m), and 2 s after the loss
+    controller flies its last reference on (the vehicle holds 1 m), and 1 s after the loss
     lands straight down at 0.5 m/s: control/nominal every step, no crash, on the ground with
     the motors stopped at the end, and the run fails naming the death."""
     out, status, output = reference_killed
@@ -166,12 +169,12 @@ def test_without_the_reference_the_controller_holds_it_then_lands(reference_kill
     messages = read_messages(out / 'bag', ['/control/nominal', '/sim/ground_truth',
                                            '/reference'])
     nominal = messages['/control/nominal']
-    assert len(nominal) == 10 * 500 and nominal[-1].thrust == 0.0
+    assert len(nominal) == 8 * 500 and nominal[-1].thrust == 0.0
     last_reference = stamps(messages['/reference'])[-1]
     assert 3.0 <= last_reference < 3.2, last_reference  # 20 steps ahead of the plant
     t = stamps(messages['/sim/ground_truth'])
     z = np.array([m.pose.pose.position.z for m in messages['/sim/ground_truth']])
-    held = (t > last_reference) & (t < last_reference + 1.5)
+    held = (t > last_reference) & (t < last_reference + 1.0)
     assert np.abs(z[held] - 1.0).max() < 0.05   # the last reference is flown on
     assert z[-1] < 0.05
     log = (out / 'logs' / 'controller.log').read_text()
@@ -207,7 +210,7 @@ def test_without_the_tracker_the_pursuit_holds_its_position(tracker_killed):
 
 
 def test_without_odom_in_real_time_the_allocator_lands_on_the_imu(deaths):
-    """Given a real-time hover at 1 m whose position source stops at 4 s, then after
+    """Given a real-time hover at 1 m whose position source stops at 2 s, then after
     odom_timeout the allocator levels the vehicle on the IMU and sinks at 0.3 m/s on the
     vertical speed it integrates from the accelerometer, sees the touchdown (that speed back
     to zero) and stops the motors: no crash, a gentle touchdown, on the ground at the end
@@ -216,7 +219,7 @@ def test_without_odom_in_real_time_the_allocator_lands_on_the_imu(deaths):
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['crashed'] is False and summary['max_impact_speed'] < 0.6, output[-3000:]
     messages = read_messages(out / 'bag', ['/sim/ground_truth', '/motors/command', '/odom'])
-    assert stamps(messages['/odom'])[-1] < 4.0
+    assert stamps(messages['/odom'])[-1] < 2.0
     z = [m.pose.pose.position.z for m in messages['/sim/ground_truth']]
     assert z[-1] < 0.05
     last = messages['/motors/command'][-1]

@@ -115,10 +115,11 @@ def run_report(args):
 
 
 def run_tests(pytest_args):
-    """pytest on tests/ (or on the paths given), quiet unless told otherwise."""
+    """pytest on tests/ (or on the paths given), quiet and naming its ten slowest items unless
+    told otherwise."""
     paths = [a for a in pytest_args if not a.startswith('-')]
     command = [sys.executable, '-m', 'pytest'] + ([] if paths else [os.path.join(ROOT, 'tests')])
-    return subprocess.call(command + (pytest_args or ['-q']), cwd=ROOT)
+    return subprocess.call(command + (pytest_args or ['-q', '--durations=10']), cwd=ROOT)
 
 
 def main(argv=None):
