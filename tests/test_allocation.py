@@ -161,6 +161,32 @@ def test_give_up_yaw_keeps_thrust_and_roll_pitch_when_four_axis_hover_is_impossi
     assert allocator.allocate(hover, 'thesis_qp').scale[3] == 0.0
 
 
+@pytest.mark.parametrize('name', ['ardrone2', 'ardrone2_h60'])
+def test_one_rotor_loe_limits_of_hover_are_one_minus_h_and_twice_that_spinning(name):
+    """The feasibility arithmetic of docs/ERRATA.md ("Vehicle"), for hover at h of each rotor's
+    full thrust (0.50 for ardrone2, 0.60 for ardrone2_h60) and LoE on M1: four-axis hover (the
+    exact inverse within [0, 1]) holds up to LoE = 1 - h and not 0.01 beyond; hover with yaw
+    given up (wrench_qp: thrust and roll/pitch delivered to 1e-6) holds up to 2 (1 - h) and
+    not 0.01 beyond."""
+    vehicle = load_vehicle(name)
+    h = vehicle.hover_command
+    hover = (vehicle.mass * GRAVITY, 0.0, 0.0, 0.0)
+
+    def allocator(loe, give_up_yaw=False):
+        return MotorAllocator(vehicle, (1.0 - loe, 1.0, 1.0, 1.0), give_up_yaw=give_up_yaw)
+
+    def spinning_hover_holds(loe):
+        spinning = allocator(loe, give_up_yaw=True)
+        delivered = spinning.matrix * vehicle.max_rotor_thrust @ np.array(
+            spinning.allocate(hover, 'wrench_qp').command)
+        return bool(np.allclose(delivered[:3], hover[:3], atol=1e-6))
+
+    assert max(allocator(1.0 - h - 0.005).wanted_commands(hover)) <= 1.0
+    assert max(allocator(1.0 - h + 0.01).wanted_commands(hover)) > 1.0
+    assert spinning_hover_holds(2 * (1.0 - h) - 0.005)
+    assert not spinning_hover_holds(min(2 * (1.0 - h) + 0.01, 1.0))
+
+
 # ------------------------------------------------------------------ wrench_qp vs lsq_linear
 @pytest.mark.parametrize('effectiveness, give_up_yaw', [
     ((1.0, 1.0, 1.0, 1.0), False), ((1.0, 1.0, 1.0, 1.0), True),

@@ -20,7 +20,7 @@ RECOVERY = 3.0   # [s] after the event, the error must be back under 0.1 m
 def run(tmp_path_factory, *runs):
     """[(run dir, summary)] of ``runs``, each (scenario, [--set overrides], passes), two at a
     time; ``passes``: the exit status says the scenario's success criteria passed (False:
-    that they failed)."""
+    that they failed; None: either, a variant the scenario's criteria do not describe)."""
     outs, arguments = [], []
     for scenario, overrides, _ in runs:
         outs.append(tmp_path_factory.mktemp(scenario) / 'run')
@@ -28,7 +28,9 @@ def run(tmp_path_factory, *runs):
                           *[word for o in overrides for word in ('--set', o)]))
     results = []
     for out, result, (_, _, passes) in zip(outs, qt_runs(*arguments), runs):
-        assert (result.returncode == 0) == passes, result.stderr[-3000:]
+        if passes is not None:
+            assert (result.returncode == 0) == passes, result.stdout[-3000:]
+        assert result.returncode in (0, 1), result.stderr[-3000:]
         results.append((out, json.loads((out / 'summary.json').read_text())))
     return results
 
@@ -45,7 +47,7 @@ def hover_runs(tmp_path_factory):
     keys = [(scenario, enabled) for scenario in ('ch5_mass_hover', 'ch5_loe40_hover')
             for enabled in (True, False)]
     return dict(zip(keys, run(tmp_path_factory, *[
-        (scenario, [f'observer.enabled={str(enabled).lower()}'], True)
+        (scenario, [f'observer.enabled={str(enabled).lower()}'], True if enabled else None)
         for scenario, enabled in keys])))
 
 
@@ -173,9 +175,9 @@ def emergency_runs(tmp_path_factory):
     its QP and with the plain linear feedback, and the 50 % fault with its safe zone."""
     runs = {
         'loe60': ('ch5_loe60_emergency', [], True),
-        'loe60_clip': ('ch5_loe60_emergency', ['allocator.mode=clip'], True),
-        'loe60_plain': ('ch5_loe60_emergency', ['observer.enabled=false',
-                                                'observer.supervise=false'], False),
+        'loe60_clip': ('ch5_loe60_emergency', ['allocator.mode=clip'], None),
+        # the failure side: states "no crash" with expect: fail, so it passes by crashing
+        'loe60_plain': ('ch5_loe60_emergency_plain', [], True),
         'loe50': ('ch5_loe50_safe_zone', [], True),
     }
     return dict(zip(runs, run(tmp_path_factory, *runs.values())))

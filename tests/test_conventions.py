@@ -8,7 +8,7 @@ from qt_common.conventions import (GRAVITY, euler_from_quaternion, quaternion_fr
                                    quaternion_multiply, rotation_matrix)
 from qt_common.vehicle import effectiveness_matrix, load_vehicle
 
-VEHICLES = ('ardrone2', 'hummingbird')
+VEHICLES = ('ardrone2', 'ardrone2_h60', 'hummingbird')
 
 
 @pytest.mark.parametrize('angles', [(0.1, -0.2, 0.3), (-0.5, 0.4, -2.9), (0.0, 0.0, math.pi / 2)])
@@ -74,12 +74,15 @@ def test_loss_of_effectiveness_scales_a_rotor_column():
 
 
 @pytest.mark.parametrize('name', VEHICLES)
-def test_thrust_to_weight_near_two_for_the_default(name):
-    """The default vehicle has T/W about 2 (the thesis's fault thresholds assume it)."""
+def test_ardrone2_hovers_at_half_and_ardrone2_h60_at_six_tenths_of_full_thrust(name):
+    """ardrone2 hovers at h = 0.50 of each rotor's full thrust (T/W 2), ardrone2_h60 at 0.60
+    (T/W 1.67, docs/ERRATA.md "Vehicle"); every vehicle's hover command holds its weight."""
     vehicle = load_vehicle(name)
-    if name == 'ardrone2':
-        assert 1.9 < vehicle.thrust_to_weight < 2.1
-    assert vehicle.hover_command * 4 * vehicle.max_rotor_thrust == pytest.approx(vehicle.mass * GRAVITY)
+    shares = {'ardrone2': 0.50, 'ardrone2_h60': 0.60}
+    if name in shares:
+        assert vehicle.hover_command == pytest.approx(shares[name], abs=0.002)
+    weight = vehicle.mass * GRAVITY
+    assert vehicle.hover_command * 4 * vehicle.max_rotor_thrust == pytest.approx(weight)
 
 
 def test_unknown_vehicle_names_the_known_ones():

@@ -20,13 +20,13 @@ DURATION = 6.0   # [s] simulated
 KILL_AT = 3.0    # [s] simulated
 LOE_AT = 4.5     # [s] the fault of ch5_loe40_hover
 OBSERVER_FLIGHT = 6.0  # [s] 1.5 s through the fault
-DROPOUT = """description: hover at 1 m; the position source stops at 2 s for good
-duration: 9.0
+DROPOUT = """description: hover at 1 m; the position source stops at 4 s for good
+duration: 14.0
 seed: 1
 initial_state: {position: [0.0, 0.0, 1.0], yaw: 0.0}
 setpoints: [[0.0, 0.0, 0.0, 1.0, 0.0]]
 sensors: {mocap: {}, imu: {}}
-events: [{t: 2.0, kind: odom_dropout, value: 0.0}]
+events: [{t: 4.0, kind: odom_dropout, value: 0.0}]
 nodes: {plant: {}, reference: {}, controller: {}, allocator: {}}
 success: {no_crash: true}
 """
@@ -40,7 +40,7 @@ ROWS = {
     'reference': ('reference', signal.SIGKILL, 'hover', 3.0, 8.0,
                   ('controller.reference_loss_land_after=1.0',), ()),
     'tracker': ('tracker', signal.SIGKILL, 'ch4_vision_circles', 6.0, 9.0, (), ()),
-    'odom_dropout': (None, None, 'dropout', None, 9.0, (), ('--realtime',)),
+    'odom_dropout': (None, None, 'dropout', None, 14.0, (), ('--realtime',)),
 }
 
 
@@ -210,7 +210,7 @@ def test_without_the_tracker_the_pursuit_holds_its_position(tracker_killed):
 
 
 def test_without_odom_in_real_time_the_allocator_lands_on_the_imu(deaths):
-    """Given a real-time hover at 1 m whose position source stops at 2 s, then after
+    """Given a real-time hover at 1 m whose position source stops at 4 s, then after
     odom_timeout the allocator levels the vehicle on the IMU and sinks at 0.3 m/s on the
     vertical speed it integrates from the accelerometer, sees the touchdown (that speed back
     to zero) and stops the motors: no crash, a gentle touchdown, on the ground at the end
@@ -219,7 +219,7 @@ def test_without_odom_in_real_time_the_allocator_lands_on_the_imu(deaths):
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['crashed'] is False and summary['max_impact_speed'] < 0.6, output[-3000:]
     messages = read_messages(out / 'bag', ['/sim/ground_truth', '/motors/command', '/odom'])
-    assert stamps(messages['/odom'])[-1] < 2.0
+    assert stamps(messages['/odom'])[-1] < 4.0
     z = [m.pose.pose.position.z for m in messages['/sim/ground_truth']]
     assert z[-1] < 0.05
     last = messages['/motors/command'][-1]

@@ -411,6 +411,26 @@ def test_supervisor_stays_safe_at_30_percent():
     assert run.fault[-1].loss_of_effectiveness[0] == pytest.approx(0.3, abs=0.05)
 
 
+
+def test_the_thesis_rule_compares_epsilon_m_0_4_with_the_5_15_signal():
+    """Given fault_rule thesis_5_15 (epsilon_m = 0.4 on the (5.15) signal, as printed), then at
+    30 % LoE the signal (0.75 x 0.3 / 0.7 = 0.32) keeps SAFE, and at 40 % (0.50) it enters
+    EMERGENCY within 0.5 s naming the signal, where the LoE fit stays below its default 0.45;
+    an unknown rule is refused naming the rules."""
+    thesis = SupervisorParams(fault_rule='thesis_5_15')
+    assert Supervisor(VEHICLE, thesis).loe_threshold == 0.4
+    calm = fly(1, 0.3, t_fault=0.5, t_end=2.5, supervisor=Supervisor(VEHICLE, thesis))
+    assert all(d.mode == MODE_SAFE for d in calm.decision)
+    assert calm.fault[-1].fault_signal[0] == pytest.approx(0.75 * 0.3 / 0.7, abs=0.02)
+    run = fly(1, 0.4, t_fault=0.5, t_end=1.5, supervisor=Supervisor(VEHICLE, thesis))
+    entered = [(t, d) for t, d in zip(run.t, run.decision) if d.mode == MODE_EMERGENCY]
+    assert entered and entered[0][0] - 0.5 <= 0.5
+    assert '(5.15) signal of M1' in entered[0][1].reason
+    fitted = fly(1, 0.4, t_fault=0.5, t_end=1.5, supervisor=Supervisor(VEHICLE))
+    assert all(d.mode == MODE_SAFE for d in fitted.decision)
+    with pytest.raises(ValueError, match='loe_fit, thesis_5_15'):
+        Supervisor(VEHICLE, SupervisorParams(fault_rule='5.15'))
+
 Estimate = namedtuple('Estimate', 'loss_of_effectiveness')
 State = namedtuple('State', 'position velocity')
 FAULT = Estimate((0.6, 0.0, 0.0, 0.0))

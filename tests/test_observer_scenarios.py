@@ -25,8 +25,12 @@ def wind_runs(tmp_path_factory):
     results = qt_runs(*[('ch5_wind_hover', '--out', str(out),
                          '--set', f'observer.enabled={str(enabled).lower()}')
                         for enabled, out in outs.items()])
-    for result in results:
-        assert result.returncode == 0, result.stderr[-3000:]
+    # the scenario states the thesis's outcome (RMSE under 0.2 m after 5 s): it holds with the
+    # observer and not without it (exit status 1, no other problem)
+    for enabled, result in zip(outs, results):
+        assert result.returncode == (0 if enabled else 1), result.stderr[-3000:]
+    summary = json.loads((outs[False] / 'summary.json').read_text())
+    assert summary['problems'] == [] and not summary['criteria'][1]['passed']
     return outs
 
 

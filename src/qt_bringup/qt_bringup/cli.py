@@ -4,7 +4,7 @@
   test [PYTEST ARGS]    the test suite
   run SCENARIO [--seed N] [--out DIR] [--realtime | --strict-realtime]
                [--set NODE.PARAM=VALUE ...]
-  scenarios             the scenario library, one line each
+  scenarios             the scenario library: what each flies and the outcome it states
   bench [NAME]          benchmarks, JSON on stdout
   bag recover BAG       rebuild a bag whose recorder died (index, metadata.yaml)
   report BAG [BAG ...] [--out DIR] [--after T]
@@ -17,6 +17,7 @@ import os
 import subprocess
 import sys
 
+from qt_bringup.criteria import describe
 from qt_bringup.domains import DomainError
 from qt_bringup.scenario import ScenarioError, library, load_scenario
 
@@ -165,8 +166,10 @@ def main(argv=None):
             parser.print_help()
             return 0
         if args.command == 'scenarios':
-            for name, description in library().items():
-                print(f'{name:24s} {description}')
+            for name, scenario in library().items():
+                print(f'{name:24s} {scenario["description"]}')
+                for kind, spec in scenario['success'].items():
+                    print(f'{"":26s}- {describe(kind, spec)}')
             return 0
         if args.command == 'demo':
             args = run.parse_args([DEMO_SCENARIO] + (['--out', args.out] if args.out else []))

@@ -9,6 +9,8 @@ import os
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
+from qt_bringup.criteria import CriteriaError, check_success
+
 # node name -> (package, executable), as `ros2 run` finds them
 NODES = {
     'plant': ('qt_sim', 'plant'),
@@ -23,7 +25,6 @@ FIELDS = {'description', 'duration', 'seed', 'vehicle', 'control_rate', 'initial
           'setpoints', 'path', 'events', 'target', 'wind', 'sensors', 'geofence', 'nodes',
           'success'}
 GEOFENCE_FIELDS = {'box', 'margin'}
-CRITERIA = {'no_crash', 'max_position_error'}
 
 
 class ScenarioError(ValueError):
@@ -35,9 +36,9 @@ def library_dir():
 
 
 def library():
-    """{name: description} of the scenarios in the library."""
+    """{name: checked scenario} of the scenarios in the library."""
     names = sorted(f[:-5] for f in os.listdir(library_dir()) if f.endswith('.yaml'))
-    return {name: load_scenario(name)['description'] for name in names}
+    return {name: load_scenario(name) for name in names}
 
 
 def scenario_path(name_or_path):
@@ -88,7 +89,7 @@ def load_scenario(name_or_path):
             'sensors': dict(data.get('sensors') or {}),
             'geofence': dict(data.get('geofence') or {}),
             'nodes': dict(data.get('nodes') or {}),
-            'success': dict(data.get('success') or {}),
+            'success': data.get('success') or {},
         }
     except (TypeError, ValueError) as error:
         raise ScenarioError(f'{path}: {error}')
@@ -99,10 +100,10 @@ def load_scenario(name_or_path):
     for node in scenario['nodes']:
         if node not in NODES:
             raise ScenarioError(f'{path}: unknown node {node!r}; nodes: {sorted(NODES)}')
-    unknown = set(scenario['success']) - CRITERIA
-    if unknown:
-        raise ScenarioError(f'{path}: unknown success criteria {sorted(unknown)}; '
-                            f'known: {sorted(CRITERIA)}')
+    try:
+        scenario['success'] = check_success(scenario['success'])
+    except CriteriaError as error:
+        raise ScenarioError(f'{path}: {error}')
     if not scenario['setpoints']:
         raise ScenarioError(f'{path}: needs at least one set-point')
     return scenario

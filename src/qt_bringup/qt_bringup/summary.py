@@ -3,10 +3,10 @@ import math
 
 import numpy as np
 
+from qt_bringup import criteria
 from qt_bringup.bag_reader import position_errors, read_for_summary, stamps
 from qt_common.conventions import stamp_to_ns
 
-MODE_NAMES = {0: 'SAFE', 1: 'EMERGENCY', 2: 'SAFE_ZONE', 3: 'LANDING', 4: 'LANDED'}
 # Topics published on a regular grid of control steps (every step, or every p steps) for the
 # whole flight in lockstep: a gap or a missing tail means the bag lost messages.
 GRID_TOPICS = ('/odom', '/imu', '/sim/ground_truth', '/reference', '/control/nominal',
@@ -32,7 +32,7 @@ def flight_figures(messages, events=()):
         'max_impact_speed': _round(last.impact_speed) if last else None,
         'simulated_time': _round(stamp_to_ns(last.header.stamp) / 1e9) if last else None,
         'command_timeouts': int(last.command_timeouts) if last else None,
-        'modes_entered': sorted({MODE_NAMES.get(m.mode, str(m.mode))
+        'modes_entered': sorted({criteria.MODE_NAMES[m.mode]
                                  for m in messages.get('/supervisor/state', [])}),
     }
     # Errors are measured on the true state when the plant published it (noisy odom otherwise).
@@ -73,28 +73,6 @@ def disturbance_response(odometry, setpoints, t_event):
         'max_abs_yaw_deg_after': _round(float(np.abs(yaw[after]).max()), 3),
         'final_position_error': _round(float(np.linalg.norm(error[-1]))),
     }
-
-
-def check_criteria(success, figures):
-    """[(criterion, passed, detail)] for the scenario's ``success`` section."""
-    results = []
-    if success.get('no_crash'):
-        crashed = figures.get('crashed')
-        results.append(('no_crash', crashed is False,
-                        'no crash' if crashed is False else f'crashed: {figures["crash_reason"]}'))
-    if 'max_position_error' in success:
-        after = float(success['max_position_error'].get('after', 0.0))
-        below = float(success['max_position_error']['below'])
-        if '_errors' not in figures:
-            results.append(('max_position_error', False, 'no odom or reference recorded'))
-        else:
-            t, norm = figures['_errors']
-            window = norm[t >= after]
-            worst = float(window.max()) if window.size else math.inf
-            results.append(('max_position_error', worst < below,
-                            f'largest position error after {after:g} s: {worst:.4f} m '
-                            f'(limit {below:g} m)'))
-    return results
 
 
 def lockstep_problems(stamps_by_topic, messages, duration):
@@ -187,7 +165,8 @@ def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None,
     figures = {}
     if bag_dir is not None:
         try:
-            messages, stamped, counts = read_for_summary(bag_dir, DECODED_TOPICS, GRID_TOPICS)
+            messages, stamped, counts = read_for_summary(
+                bag_dir, DECODED_TOPICS + criteria.topics(scenario['success']), GRID_TOPICS)
             figures = flight_figures(messages, scenario['events'])
             figures['message_counts'] = counts
             if lockstep and not interrupted:
@@ -202,13 +181,14 @@ def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None,
                 summary['problems' if strict_realtime else 'warnings'] += found
         except Exception as error:  # noqa: BLE001 - an unreadable bag is a result to report
             summary['problems'].append(f'the bag could not be read: {error}')
-    criteria = check_criteria(scenario['success'], figures) if figures else []
+    judged = criteria.evaluate(scenario['success'], messages, figures,
+                               scenario['events']) if figures else []
     figures.pop('_errors', None)
     summary.update(figures)
-    summary['criteria'] = [{'name': n, 'passed': p, 'detail': d} for n, p, d in criteria]
+    summary['criteria'] = [{'name': n, 'passed': p, 'detail': d} for n, p, d in judged]
     if interrupted:
         summary['outcome'] = 'interrupted'
-    elif summary['problems'] or not all(p for _, p, _ in criteria):
+    elif summary['problems'] or not all(p for _, p, _ in judged):
         summary['outcome'] = 'failed'
     else:
         summary['outcome'] = 'passed'

@@ -26,4 +26,5 @@ nodes:
   allocator: {mode: clip}
 success:
   no_crash: true
-  max_position_error: {after: 6.0, below: 0.2}   # [s] t_bar + 1 s, [m]
+  max_position_error: {after: 6.0, below: 0.2,
+                       source: "section 3.3.3, Figs. 3.20-3.23: the target reached at t_bar = 5 s (ours: 0.2 m from t_bar + 1 s)"}

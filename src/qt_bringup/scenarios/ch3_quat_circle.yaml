@@ -25,3 +25,5 @@ nodes:
   allocator: {mode: clip}
 success:
   no_crash: true
+  rmse: {after: 6.3, below: 0.15,
+         source: "section 3.2.1, Figs. 3.14-3.15: x and y well tracked, a small error in z (ours: 0.15 m after the first lap)"}

@@ -25,3 +25,5 @@ nodes:
   allocator: {mode: clip}
 success:
   no_crash: true
+  reach: {position: [5.0, 0.0, 1.0], by: 23.0, tolerance: 0.4,
+          source: "section 3.1.5, Figs. 3.1-3.6: every law converges to each set-point (ours: 0.4 m, 7 s after the last 1 m step; measured LB 0.35, NS 0.33, NLB and HSC 0.01 m)"}

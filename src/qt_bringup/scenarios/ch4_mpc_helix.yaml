@@ -43,3 +43,5 @@ nodes:
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true
+  rmse: {after: 19.0, below: 0.45,
+         source: "section 4.1.1, Figs. 4.2-4.4: wind and pushes compensated (ours: 0.45 m from the reference it was given)"}

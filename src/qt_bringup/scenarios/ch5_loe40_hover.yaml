@@ -25,3 +25,6 @@ nodes:
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true
+  max_altitude_loss: {below: 0.3,
+                      source: "section 5.2.3, Figs. 5.10-5.13: stable, a small degradation in altitude (ours: 0.3 m; without the UDE it sinks to 0.2 m, Fig. 5.14)"}
+  fault_named: {rotor: 1, by: 0.5, loe: 0.4, loe_tolerance: 0.1, source: "Fig. 5.13 (ours: 0.5 s, 0.1)"}

@@ -24,3 +24,5 @@ nodes:
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true
+  max_altitude_loss: {below: 0.3,
+                      source: "section 5.2.2, Figs. 5.6-5.9: barely degraded, the payload unperceived (ours: 0.3 m)"}

@@ -34,3 +34,5 @@ nodes:
   allocator: {mode: thesis_qp, use_observer: true}
 success:
   no_crash: true
+  max_position_error: {after: 28.0, below: 0.35,
+                       source: "section 5.4.2, Figs. 5.47-5.49: u_R* tracks through both faults (ours: 0.35 m)"}

@@ -25,3 +25,5 @@ nodes:
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true
+  rmse: {after: 5.0, below: 0.2,
+         source: "section 5.2.1, Figs. 5.2-5.5: it remains in a small neighbourhood of the set-point (ours: 0.2 m)"}

@@ -23,3 +23,5 @@ nodes:
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true
+  modes: {sequence: [LANDING, LANDED], source: "(4.40): outside the box by more than the margin, land (ours)"}
+  touchdown: {max_speed: 1.0, max_tilt: 30.0, source: "ours"}

@@ -35,7 +35,9 @@ not return to SAFE (a rotor that lost half its thrust is not trusted again in th
 Default epsilon_m (:func:`default_loe_threshold`): with yaw, thrust, roll and pitch all held,
 rotor i must deliver the hover share m g / 4 (the X frame's roll/pitch/yaw balance forces equal
 thrusts), i.e. (1 - LoE) f_max >= m g / 4: LoE <= 1 - 1/(T/W), 0.50 for T/W = 2, minus a margin
-(0.05). The thesis uses epsilon_m = 0.4 with its AR.Drone. Why giving up yaw helps: roll and
+(0.05). The thesis uses epsilon_m = 0.4 on its (5.15) signal: ``fault_rule`` thesis_5_15
+compares that with the normalized signal instead of the LoE estimate (ERRATA (5.15): the signal
+reads 0.75 LoE / (1 - LoE), so 0.4 is crossed at LoE 0.35). Why giving up yaw helps: roll and
 pitch alone only need f1 = f3 and f2 = f4 (delivered), so thrust, roll and pitch can be held
 for any LoE < 1 when T/W >= 2, at the price of a yaw torque 2 c_tf (f2 - f1) that spins the
 vehicle (ardrone2 at LoE 0.6: 0.014 N m, 2.9 rad/s^2). The aerodynamic yaw damping settles
@@ -56,6 +58,10 @@ MODE_NAMES = {MODE_SAFE: 'SAFE', MODE_EMERGENCY: 'EMERGENCY', MODE_SAFE_ZONE: 'S
               MODE_LANDING: 'LANDING', MODE_LANDED: 'LANDED'}
 
 
+FAULT_RULES = ('loe_fit', 'thesis_5_15')
+THESIS_EPSILON_M = 0.4   # the thesis's epsilon_m (sections 5.3.1-5.3.2), on the (5.15) signal
+
+
 def default_loe_threshold(vehicle, margin=0.05):
     """epsilon_m = 1 - 1/(T/W) - ``margin``: the four-axis hover limit of one rotor's LoE."""
     return 1.0 - 1.0 / vehicle.thrust_to_weight - margin
@@ -65,7 +71,11 @@ def default_loe_threshold(vehicle, margin=0.05):
 class SupervisorParams:
     """Thresholds and the reconfiguration set-points (SI units: s, m, m/s, rad/s)."""
 
-    loe_threshold: float = None       # epsilon_m [1]; None: default_loe_threshold(vehicle, margin)
+    fault_rule: str = 'loe_fit'       # what epsilon_m is compared with (FAULT_RULES): the LoE
+                                      # estimate, or the thesis's (5.15) signal in hover-thrust
+                                      # fractions (ERRATA (5.15): 0.75 LoE / (1 - LoE))
+    loe_threshold: float = None       # epsilon_m [1]; None: default_loe_threshold(vehicle,
+                                      # margin) for loe_fit, THESIS_EPSILON_M for thesis_5_15
     loe_margin: float = 0.05          # margin below the hover limit when loe_threshold is None
     persistence: float = 0.1          # time the LoE must stay above epsilon_m [s]
     yaw_rate: float = 10.0            # psi_dot_d in the emergency modes [rad/s]
@@ -89,13 +99,16 @@ class SupervisorParams:
 
     def check(self):
         for name, value in self.__dict__.items():
-            if name in ('loe_threshold', 'safe_zone', 'geofence'):
+            if name in ('fault_rule', 'loe_threshold', 'safe_zone', 'geofence'):
                 continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f'supervisor {name} must be finite and >= 0, got {value!r}')
         for name in ('descent_rate', 'recovery_tolerance', 'safe_zone_radius'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'supervisor {name} must be > 0')
+        if self.fault_rule not in FAULT_RULES:
+            raise ValueError(f'supervisor fault_rule must be one of {", ".join(FAULT_RULES)}, '
+                             f'got {self.fault_rule!r}')
         if self.loe_threshold is not None and not (
                 math.isfinite(self.loe_threshold) and 0 < self.loe_threshold < 1):
             raise ValueError(f'supervisor loe_threshold must be in (0, 1), '
@@ -132,7 +145,9 @@ class Supervisor:
 
     def __init__(self, vehicle=None, params=SupervisorParams()):
         params.check()
-        if params.loe_threshold is None:
+        if params.loe_threshold is None and params.fault_rule == 'thesis_5_15':
+            threshold = THESIS_EPSILON_M
+        elif params.loe_threshold is None:
             if vehicle is None:
                 raise ValueError('supervisor needs the vehicle (or an explicit loe_threshold)')
             threshold = default_loe_threshold(vehicle, params.loe_margin)
@@ -204,8 +219,10 @@ class Supervisor:
 
     def _check_fault(self, t, estimate, state, reference):
         loe = tuple(float(x) for x in estimate.loss_of_effectiveness)
-        worst = max(range(MOTOR_COUNT), key=loe.__getitem__)
-        if not loe[worst] > self.loe_threshold:
+        thesis = self.params.fault_rule == 'thesis_5_15'
+        signal = tuple(float(x) for x in estimate.fault_signal) if thesis else loe
+        worst = max(range(MOTOR_COUNT), key=signal.__getitem__)
+        if not signal[worst] > self.loe_threshold:
             self._above_since = None
             return
         if self._above_since is None:
@@ -219,8 +236,9 @@ class Supervisor:
         self._faulty = (worst, t)
         target = reference.position if reference is not None else state.position
         self._target = tuple(float(v) for v in target)
+        name = f'(5.15) signal of M{worst + 1}' if thesis else f'LoE of M{worst + 1}'
         self._enter(MODE_EMERGENCY, t,
-                    f'LoE of M{worst + 1} {loe[worst]:.2f} > epsilon_m {self.loe_threshold:.2f} '
+                    f'{name} {signal[worst]:.2f} > epsilon_m {self.loe_threshold:.2f} '
                     f'for {t - self._above_since:.2f} s: yaw given up, recovering altitude '
                     f'{self._target[2]:.2f} m')
 

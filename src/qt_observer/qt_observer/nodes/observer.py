@@ -48,7 +48,8 @@ Parameters: ``vehicle``, ``control_rate`` [Hz], ``lockstep``, ``input_timeout`` 
 ``enabled`` (bool, may be changed at run time: read at every step), ``attitude_gain``
 [1/s^2], ``ude.<axis>`` = [b, T] per axis of qt_observer.ude.AXES (defaults table_5_1 of the
 vehicle), the supervisor's thresholds by their SupervisorParams names (``loe_threshold`` 0:
-the default 1 - 1/(T/W) - ``loe_margin``; ``safe_zone`` [] or [x, y, z] [m]), and the rotor
+the default 1 - 1/(T/W) - ``loe_margin`` for ``fault_rule`` loe_fit, 0.4 for thesis_5_15;
+``safe_zone`` [] or [x, y, z] [m]), and the rotor
 fault observer's ``rotor_faults.<field>``.
 """
 from collections import namedtuple
@@ -71,7 +72,7 @@ from qt_msgs.msg import (ControlEffort, DisturbanceEstimate, MotorCommand, Rotor
                          SupervisorState, TrajectorySetpoint)
 from qt_observer import rotor_faults
 from qt_observer.rotor_faults import RotorFaultObserver, RotorFaultParams
-from qt_observer.supervisor import Supervisor, SupervisorParams
+from qt_observer.supervisor import FAULT_RULES, Supervisor, SupervisorParams
 from qt_observer.ude import (AXES, AxisParams, UdeObserver, applied_axis_inputs,
                              axis_velocities, table_5_1, tilt_to_attitude, wrench_part)
 
@@ -133,10 +134,15 @@ def declare_supervisor(node):
                 values['geofence'] = Geofence.from_flat([float(v) for v in box])
             except (TypeError, ValueError) as error:
                 raise ParameterError(f"{node.get_name()}: parameter 'geofence': {error}")
+        elif field.name == 'fault_rule':
+            values['fault_rule'] = declare(
+                node, 'fault_rule', defaults.fault_rule, 'what epsilon_m is compared with: '
+                'loe_fit (the LoE estimate) or thesis_5_15 (the (5.15) signal)',
+                choices=FAULT_RULES)
         elif field.name == 'loe_threshold':
             value = declare(node, 'loe_threshold', 0.0,
-                            'supervisor epsilon_m on the LoE estimate; 0: the default '
-                            '1 - 1/(T/W) - loe_margin', '1', 0.0, 0.999)
+                            'supervisor epsilon_m; 0: the default, 1 - 1/(T/W) - loe_margin '
+                            'for loe_fit, 0.4 for thesis_5_15', '1', 0.0, 0.999)
             values['loe_threshold'] = value if value > 0 else None
         else:
             values[field.name] = declare(node, field.name, float(getattr(defaults, field.name)),

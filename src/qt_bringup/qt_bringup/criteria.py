@@ -1,0 +1,306 @@
+"""Success criteria of a scenario: the one schema, its validator, and their evaluation.
+
+A scenario's ``success:`` maps criterion kinds to their fields (docs/SCENARIOS.md, "Success
+criteria"). Every criterion also takes ``source`` (the thesis figure or table its threshold
+comes from, or "ours") and ``expect`` (``pass``, the default, or ``fail``: a variant that the
+thesis reports as a failure states the same criterion its success variant meets, and expects
+it to fail). ``no_crash: true`` and ``motors_saturated: true|false`` are shorthands.
+
+Times named ``after``/``by``/``within`` count from the run's start, except where a field says
+"after the first event" (the first scheduled event of the scenario, or t = 0 without one).
+"""
+import math
+
+import numpy as np
+
+from qt_bringup.bag_reader import odometry_positions, stamps
+
+MODE_NAMES = ('SAFE', 'EMERGENCY', 'SAFE_ZONE', 'LANDING', 'LANDED')  # qt_msgs/SupervisorState
+GROUND = 0.05      # [m] altitude that counts as on the ground (the supervisor's landed_altitude)
+FINAL_DESCENT = 0.3  # [m] touchdown tilt: the largest over the last descent below this height
+
+
+class CriteriaError(ValueError):
+    """A ``success:`` section that cannot be judged; the message names the field."""
+
+
+def _number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _numbers(count):
+    def check(value):
+        return isinstance(value, list) and (count is None or len(value) == count) and all(
+            _number(v) for v in value)
+    return check
+
+
+def _modes(value):
+    return isinstance(value, list) and value and all(v in MODE_NAMES for v in value)
+
+
+# kind -> {field: (check, accepted values, default; REQUIRED if it must be given)}
+REQUIRED = object()
+_TIME = (_number, 'a number [s]')
+SCHEMA = {
+    'no_crash': {},
+    'max_position_error': {'below': (_number, 'a number [m]', REQUIRED),
+                           'after': (*_TIME, 0.0), 'until': (*_TIME, math.inf)},
+    'max_altitude_loss': {'below': (_number, 'a number [m]', REQUIRED)},
+    'rmse': {'below': (_number, 'a number [m]', REQUIRED), 'after': (*_TIME, 0.0),
+             'until': (*_TIME, math.inf)},
+    'reach': {'position': (_numbers(3), '[x, y, z] [m]', REQUIRED),
+              'by': (*_TIME, REQUIRED), 'tolerance': (_number, 'a number [m]', REQUIRED)},
+    'modes': {'sequence': (_modes, f'a list of {", ".join(MODE_NAMES)}', REQUIRED),
+              'within': (_numbers(None), 'a list of numbers [s], one per mode', None)},
+    'touchdown': {'max_speed': (_number, 'a number [m/s]', REQUIRED),
+                  'max_tilt': (_number, 'a number [deg]', REQUIRED)},
+    'fault_named': {'rotor': (lambda v: v in (1, 2, 3, 4), '1, 2, 3 or 4', REQUIRED),
+                    'by': (_number, 'a number [s] after the first event', REQUIRED),
+                    'loe': (_number, 'a number in [0, 1]', None),
+                    'loe_tolerance': (_number, 'a number', 0.1)},
+    'motors_saturated': {'value': (lambda v: isinstance(v, bool), 'true or false', REQUIRED),
+                         'after': (_number, 'a number [s] (default: the first event)', None)},
+}
+COMMON = {'source': (lambda v: isinstance(v, str), 'a string', 'ours'),
+          'expect': (lambda v: v in ('pass', 'fail'), 'pass or fail', 'pass')}
+# what each kind reads beyond the summary's own topics
+EXTRA_TOPICS = {'fault_named': ('/observer/rotor_faults',)}
+
+
+def check_success(success):
+    """{kind: {field: value}} with defaults filled in; CriteriaError names what is wrong."""
+    if not isinstance(success, dict):
+        raise CriteriaError(f'success must be a mapping of criteria, got {success!r}')
+    checked = {}
+    for kind, spec in success.items():
+        if kind not in SCHEMA:
+            raise CriteriaError(f'unknown success criterion {kind!r}; known: '
+                                f'{", ".join(sorted(SCHEMA))}')
+        if kind == 'no_crash' and spec is True:
+            spec = {}
+        elif kind == 'motors_saturated' and isinstance(spec, bool):
+            spec = {'value': spec}
+        if not isinstance(spec, dict):
+            raise CriteriaError(f'success.{kind} must be a mapping of its fields '
+                                f'({", ".join(SCHEMA[kind]) or "none"}), got {spec!r}')
+        fields = {**SCHEMA[kind], **COMMON}
+        unknown = sorted(set(spec) - set(fields))
+        if unknown:
+            raise CriteriaError(f'success.{kind}: unknown field {unknown[0]!r}; it takes '
+                                f'{", ".join(fields)}')
+        values = {}
+        for name, (check, accepted, default) in fields.items():
+            if name not in spec:
+                if default is REQUIRED:
+                    raise CriteriaError(f'success.{kind}.{name} is missing: {accepted}')
+                values[name] = default
+            elif not check(spec[name]):
+                raise CriteriaError(f'success.{kind}.{name} = {spec[name]!r}: must be {accepted}')
+            else:
+                values[name] = spec[name]
+        if kind == 'modes' and values['within'] is not None and \
+                len(values['within']) != len(values['sequence']):
+            raise CriteriaError(f'success.modes.within needs one time per mode of the sequence '
+                                f'({len(values["sequence"])}), got {len(values["within"])}')
+        checked[kind] = values
+    return checked
+
+
+def topics(success):
+    """The topics beyond the summary's own that these criteria read."""
+    return tuple(sorted({t for kind in success for t in EXTRA_TOPICS.get(kind, ())}))
+
+
+def _until(spec):
+    return '' if math.isinf(spec['until']) else f' to {spec["until"]:g} s'
+
+
+def describe(kind, spec):
+    """One line: what the criterion states (for ``./qt scenarios`` and the report)."""
+    text = {
+        'no_crash': lambda s: 'no crash',
+        'max_position_error': lambda s: f'position error below {s["below"]:g} m from '
+                                        f'{s["after"]:g} s' + _until(s),
+        'max_altitude_loss': lambda s: f'altitude loss below {s["below"]:g} m',
+        'rmse': lambda s: f'position RMSE below {s["below"]:g} m from {s["after"]:g} s'
+                          + _until(s),
+        'reach': lambda s: f'within {s["tolerance"]:g} m of {s["position"]} from {s["by"]:g} s',
+        'modes': lambda s: ' -> '.join(s['sequence']) + (
+            '' if s['within'] is None else
+            f' (within {", ".join(f"{w:g}" for w in s["within"])} s)'),
+        'touchdown': lambda s: f'touchdown below {s["max_speed"]:g} m/s and '
+                               f'{s["max_tilt"]:g} deg',
+        'fault_named': lambda s: f'M{s["rotor"]} named within {s["by"]:g} s' + (
+            '' if s['loe'] is None else f', LoE {s["loe"]:g} +- {s["loe_tolerance"]:g}'),
+        'motors_saturated': lambda s: ('motors saturate' if s['value']
+                                       else 'no motor saturates'),
+    }[kind](spec)
+    expected = ' (expected to fail)' if spec['expect'] == 'fail' else ''
+    return f'{text}{expected} [{spec["source"]}]'
+
+
+# ----------------------------------------------------------------------------- evaluation
+def evaluate(success, messages, figures, events=()):
+    """[(kind, passed, detail)] of checked criteria against a run's decoded ``messages`` and
+    its summary ``figures`` (summary.flight_figures); ``passed`` already accounts for
+    ``expect``."""
+    start = min((float(e['t']) for e in events), default=0.0)
+    results = []
+    for kind, spec in success.items():
+        try:
+            held, detail = _JUDGES[kind](spec, messages, figures, start)
+        except _Missing as missing:  # neither held nor failed: the run fails
+            results.append((kind, False, f'cannot be judged: {missing}'))
+            continue
+        if spec['expect'] == 'fail':
+            detail = f'{detail} (expected to fail: {"it did not" if held else "it did"})'
+            held = not held
+        results.append((kind, held, detail))
+    return results
+
+
+class _Missing(Exception):
+    """What a criterion needs is not in the bag."""
+
+
+def _need(messages, topic):
+    found = messages.get(topic)
+    if not found:
+        raise _Missing(f'no {topic} recorded')
+    return found
+
+
+def _errors(figures):
+    """(t [s], position error norms [m]) that summary.flight_figures computed."""
+    if '_errors' not in figures:
+        raise _Missing('no odom or reference recorded')
+    return figures['_errors']
+
+
+def _no_crash(spec, messages, figures, start):
+    crashed = figures.get('crashed')
+    if crashed is None:
+        raise _Missing('no /sim/status recorded')
+    return not crashed, 'no crash' if not crashed else f'crashed: {figures["crash_reason"]}'
+
+
+def _window(figures, spec):
+    t, norm = _errors(figures)
+    window = norm[(t >= spec['after']) & (t < spec['until'])]
+    if not window.size:
+        raise _Missing('no sample in the window')
+    return window
+
+
+def _max_position_error(spec, messages, figures, start):
+    worst = float(_window(figures, spec).max())
+    return worst < spec['below'], (f'largest position error from {spec["after"]:g} s'
+                                   f'{_until(spec)}: {worst:.4f} m (limit {spec["below"]:g} m)')
+
+
+def _max_altitude_loss(spec, messages, figures, start):
+    response = figures.get('disturbance_response')
+    if not response:
+        raise _Missing('no scheduled event to measure the loss from')
+    loss = response['max_altitude_loss']
+    return loss < spec['below'], (f'largest altitude loss after {response["event_time"]:g} s: '
+                                  f'{loss:.3f} m (limit {spec["below"]:g} m)')
+
+
+def _rmse(spec, messages, figures, start):
+    value = float(np.sqrt(np.mean(_window(figures, spec) ** 2)))
+    return value < spec['below'], f'position RMSE {value:.4f} m (limit {spec["below"]:g} m)'
+
+
+def _positions(messages):
+    return odometry_positions(messages.get('/sim/ground_truth') or _need(messages, '/odom'))
+
+
+def _reach(spec, messages, figures, start):
+    t, position = _positions(messages)
+    distance = np.linalg.norm(position[t >= spec['by']] - np.array(spec['position']), axis=1)
+    if not distance.size:
+        raise _Missing(f'the run ended before {spec["by"]:g} s')
+    worst = float(distance.max())
+    return worst <= spec['tolerance'], (f'largest distance from {spec["position"]} after '
+                                        f'{spec["by"]:g} s: {worst:.3f} m (tolerance '
+                                        f'{spec["tolerance"]:g} m)')
+
+
+def mode_changes(states):
+    """[(t [s], mode name)] of each mode the supervisor entered after its first state (decoded
+    qt_msgs/SupervisorState messages)."""
+    changes, last = [], states[0].mode if states else None
+    for state, t in zip(states, stamps(states)):
+        if state.mode != last:
+            changes.append((float(t), MODE_NAMES[state.mode]))
+            last = state.mode
+    return changes
+
+
+def _modes(spec, messages, figures, start):
+    changes = mode_changes(_need(messages, '/supervisor/state'))
+    seen = ', '.join(f'{mode} at {t:.2f} s' for t, mode in changes) or 'SAFE throughout'
+    since, index = start, 0
+    for position, wanted in enumerate(spec['sequence']):
+        while index < len(changes) and changes[index][1] != wanted:
+            index += 1
+        if index == len(changes):
+            return False, f'{wanted} never entered ({seen})'
+        t = changes[index][0]
+        if spec['within'] is not None and t - since > spec['within'][position]:
+            return False, (f'{wanted} entered {t - since:.2f} s after the previous step, limit '
+                           f'{spec["within"][position]:g} s ({seen})')
+        since = t
+    return True, seen
+
+
+def _touchdown(spec, messages, figures, start):
+    t, position = _positions(messages)
+    z = position[:, 2]
+    if z[-1] > GROUND:
+        return False, f'not on the ground at the end (altitude {z[-1]:.2f} m)'
+    above = np.flatnonzero(z > FINAL_DESCENT)
+    last_descent = slice(above[-1] + 1 if above.size else 0, None)
+    odometry = messages.get('/sim/ground_truth') or messages['/odom']
+    quaternions = [m.pose.pose.orientation for m in odometry][last_descent]
+    tilt = max((math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y)))))
+                for q in quaternions), default=0.0)
+    speed = figures.get('max_impact_speed')
+    if speed is None:
+        raise _Missing('no /sim/status recorded')
+    held = speed < spec['max_speed'] and tilt < spec['max_tilt']
+    return held, (f'touchdown at {speed:.2f} m/s (limit {spec["max_speed"]:g}), largest tilt '
+                  f'below {FINAL_DESCENT:g} m {tilt:.1f} deg (limit {spec["max_tilt"]:g})')
+
+
+def _fault_named(spec, messages, figures, start):
+    estimates = _need(messages, '/observer/rotor_faults')
+    t = stamps(estimates)
+    named = [ti for ti, e in zip(t, estimates) if ti >= start and e.faulty_rotor == spec['rotor']]
+    if not named:
+        return False, f'M{spec["rotor"]} never named after {start:g} s'
+    delay = float(named[0]) - start
+    held = delay <= spec['by']
+    detail = f'M{spec["rotor"]} named {delay:.2f} s after {start:g} s (limit {spec["by"]:g} s)'
+    if spec['loe'] is not None:
+        final = float(estimates[-1].loss_of_effectiveness[spec['rotor'] - 1])
+        held = held and abs(final - spec['loe']) <= spec['loe_tolerance']
+        detail += f', final LoE estimate {final:.3f} (wanted {spec["loe"]:g} +- ' \
+                  f'{spec["loe_tolerance"]:g})'
+    return held, detail
+
+
+def _motors_saturated(spec, messages, figures, start):
+    commands = _need(messages, '/motors/command')
+    after = start if spec['after'] is None else spec['after']
+    count = sum(any(m.saturated) for m, t in zip(commands, stamps(commands)) if t >= after)
+    held = (count > 0) == spec['value']
+    return held, f'{count} steps with a saturated motor after {after:g} s'
+
+
+_JUDGES = {'no_crash': _no_crash, 'max_position_error': _max_position_error,
+           'max_altitude_loss': _max_altitude_loss, 'rmse': _rmse, 'reach': _reach,
+           'modes': _modes, 'touchdown': _touchdown, 'fault_named': _fault_named,
+           'motors_saturated': _motors_saturated}

@@ -1,0 +1,154 @@
+"""Success criteria (qt_bringup.criteria): the schema refuses bad criteria naming the field, and
+each kind judges recorded messages as it states, ``expect: fail`` included (no ROS needed)."""
+import math
+from types import SimpleNamespace as N
+
+import numpy as np
+import pytest
+
+from qt_bringup.criteria import SCHEMA, CriteriaError, check_success, describe, evaluate
+from qt_bringup.scenario import ScenarioError, load_scenario
+
+DT = 0.01
+
+
+def stamp(t):
+    return N(header=N(stamp=N(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)))))
+
+
+def pose(t, z, tilt_deg=0.0):
+    half = math.radians(tilt_deg) / 2
+    message = stamp(t)
+    message.pose = N(pose=N(position=N(x=0.0, y=0.0, z=z),
+                            orientation=N(x=math.sin(half), y=0.0, z=0.0, w=math.cos(half))))
+    return message
+
+
+def flight(mode_times=(), saturated_at=(), named_at=None, final_loe=0.0, land=True):
+    """Decoded messages of a 10 s flight: hover at 1 m, then (``land``) down to the ground from
+    8 s tilted 3 deg; supervisor modes entered at ``mode_times`` [(t, mode number)]."""
+    t = np.arange(0.0, 10.0, DT)
+    z = np.where(t < 8.0, 1.0, np.maximum(0.0, 1.0 - (t - 8.0))) if land else np.ones_like(t)
+    modes = []
+    for ti in t:
+        entered = [m for when, m in mode_times if when <= ti]
+        modes.append(N(mode=entered[-1] if entered else 0, **vars(stamp(ti))))
+    faults = [N(faulty_rotor=1 if named_at is not None and ti >= named_at else 0,
+                loss_of_effectiveness=(final_loe, 0.0, 0.0, 0.0), **vars(stamp(ti))) for ti in t]
+    commands = [N(saturated=(any(abs(ti - s) < DT / 2 for s in saturated_at),) + (False,) * 3,
+                  **vars(stamp(ti))) for ti in t]
+    messages = {'/sim/ground_truth': [pose(ti, zi, 3.0 if ti >= 8.0 else 0.0)
+                                      for ti, zi in zip(t, z)],
+                '/supervisor/state': modes, '/observer/rotor_faults': faults,
+                '/motors/command': commands}
+    figures = {'crashed': False, 'crash_reason': '', 'max_impact_speed': 0.4,
+               '_errors': (t, np.where(t < 2.0, 0.5, 0.05)),
+               'disturbance_response': {'event_time': 4.0, 'max_altitude_loss': 0.12}}
+    return messages, figures
+
+
+def judge(success, *args, **kwargs):
+    messages, figures = flight(*args, **kwargs)
+    return {kind: (held, detail) for kind, held, detail in evaluate(
+        check_success(success), messages, figures, events=[{'t': 4.0}])}
+
+
+@pytest.mark.parametrize('success, named', [
+    ({'no_such': {}}, 'unknown success criterion'),
+    ({'rmse': {'after': 1.0}}, 'success.rmse.below is missing'),
+    ({'rmse': {'below': 'small'}}, 'success.rmse.below'),
+    ({'rmse': {'below': 0.1, 'befor': 2.0}}, "unknown field 'befor'"),
+    ({'modes': {'sequence': ['EMERGENCY', 'LANDIN']}}, 'success.modes.sequence'),
+    ({'modes': {'sequence': ['EMERGENCY'], 'within': [1.0, 2.0]}}, 'one time per mode'),
+    ({'fault_named': {'rotor': 5, 'by': 1.0}}, 'success.fault_named.rotor'),
+    ({'no_crash': {'expect': 'maybe'}}, 'success.no_crash.expect'),
+    ({'touchdown': 1.0}, 'success.touchdown must be a mapping'),
+    ({'reach': {'position': [1, 2], 'by': 3, 'tolerance': 0.1}}, 'success.reach.position'),
+])
+def test_bad_criteria_are_refused_naming_the_field(success, named):
+    with pytest.raises(CriteriaError, match=named.replace('.', r'\.').replace('(', r'\(')):
+        check_success(success)
+
+
+def test_a_scenario_file_with_a_bad_criterion_is_refused_at_load(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('setpoints: [[0, 0, 0, 1, 0]]\nsuccess: {touchdown: {max_speed: 1}}\n')
+    with pytest.raises(ScenarioError, match='success.touchdown.max_tilt is missing'):
+        load_scenario(str(path))
+
+
+def test_shorthands_and_defaults_fill_every_field():
+    checked = check_success({'no_crash': True, 'motors_saturated': False})
+    assert checked['no_crash'] == {'source': 'ours', 'expect': 'pass'}
+    assert checked['motors_saturated']['value'] is False
+    assert checked['motors_saturated']['after'] is None
+    for kind in SCHEMA:  # every kind describes itself in one line
+        required = {name: [0.0, 0.0, 0.0] if name == 'position' else
+                    (['LANDED'] if name == 'sequence' else (1 if name == 'rotor' else
+                                                            (True if name == 'value' else 1.0)))
+                    for name, (_, _, default) in SCHEMA[kind].items()
+                    if default is not None and not isinstance(default, (float, str))}
+        line = describe(kind, check_success({kind: required})[kind])
+        assert line.endswith('[ours]') and '\n' not in line
+
+
+def test_each_kind_holds_on_a_flight_that_meets_it():
+    result = judge({
+        'no_crash': True,
+        'max_position_error': {'after': 2.0, 'below': 0.1},
+        'max_altitude_loss': {'below': 0.2},
+        'rmse': {'after': 2.0, 'below': 0.06},
+        'reach': {'position': [0.0, 0.0, 0.0], 'by': 9.1, 'tolerance': 0.01},
+        'modes': {'sequence': ['EMERGENCY', 'LANDING', 'LANDED'], 'within': [0.5, 1.0, 5.0]},
+        'touchdown': {'max_speed': 1.0, 'max_tilt': 5.0},
+        'fault_named': {'rotor': 1, 'by': 0.3, 'loe': 0.6, 'loe_tolerance': 0.05},
+        'motors_saturated': True,
+    }, mode_times=[(4.3, 1), (5.0, 3), (9.2, 4)], saturated_at=[5.0], named_at=4.2,
+        final_loe=0.58)
+    failed = {kind: detail for kind, (held, detail) in result.items() if not held}
+    assert not failed
+
+
+def test_each_kind_fails_a_flight_that_misses_it():
+    result = judge({
+        'max_position_error': {'after': 1.0, 'below': 0.1},
+        'max_altitude_loss': {'below': 0.1},
+        'rmse': {'after': 0.0, 'below': 0.06},
+        'reach': {'position': [0.0, 0.0, 0.0], 'by': 8.5, 'tolerance': 0.01},
+        'modes': {'sequence': ['EMERGENCY', 'LANDING'], 'within': [0.2, 1.0]},
+        'touchdown': {'max_speed': 0.3, 'max_tilt': 5.0},
+        'fault_named': {'rotor': 1, 'by': 0.3, 'loe': 0.4},
+        'motors_saturated': False,
+    }, mode_times=[(4.3, 1), (5.0, 3)], saturated_at=[5.0], named_at=4.2, final_loe=0.58)
+    held = {kind: detail for kind, (ok, detail) in result.items() if ok}
+    assert not held
+    assert 'EMERGENCY entered 0.30 s after' in result['modes'][1]
+
+
+def test_modes_in_the_wrong_order_and_a_vehicle_still_flying_fail():
+    result = judge({'modes': {'sequence': ['LANDING', 'EMERGENCY']},
+                    'touchdown': {'max_speed': 1.0, 'max_tilt': 45.0}},
+                   mode_times=[(4.3, 1), (5.0, 3)], land=False)
+    assert result['modes'] == (False, 'EMERGENCY never entered (EMERGENCY at 4.30 s, '
+                                      'LANDING at 5.00 s)')
+    assert not result['touchdown'][0] and 'not on the ground' in result['touchdown'][1]
+
+
+def test_expect_fail_passes_when_the_criterion_fails_and_fails_when_it_holds():
+    """A failure variant (the plain law at 60 %, clip on the helix) states the criterion its
+    success variant meets and expects it to fail."""
+    crashed = flight()
+    crashed[1].update(crashed=True, crash_reason='tilt beyond 90 deg')
+    success = check_success({'no_crash': {'expect': 'fail', 'source': 'Fig. 5.20'}})
+    [(_, held, detail)] = evaluate(success, *crashed)
+    assert held and 'expected to fail: it did' in detail
+    [(_, held, _)] = evaluate(success, *flight())
+    assert not held
+
+
+def test_a_criterion_whose_topic_was_not_recorded_fails_saying_so():
+    messages, figures = flight()
+    del messages['/observer/rotor_faults']
+    [(_, held, detail)] = evaluate(check_success({'fault_named': {'rotor': 1, 'by': 1.0}}),
+                                   messages, figures)
+    assert not held and detail == 'cannot be judged: no /observer/rotor_faults recorded'
