@@ -167,7 +167,7 @@ def test_one_rotor_loe_limits_of_hover_are_one_minus_h_and_twice_that_spinning(n
     full thrust (0.50 for ardrone2, 0.60 for ardrone2_h60) and LoE on M1: four-axis hover (the
     exact inverse within [0, 1]) holds up to LoE = 1 - h and not 0.01 beyond; hover with yaw
     given up (wrench_qp: thrust and roll/pitch delivered to 1e-6) holds up to 2 (1 - h) and
-    not 0.01 beyond."""
+    not 0.01 beyond (where that is still a LoE below 1)."""
     vehicle = load_vehicle(name)
     h = vehicle.hover_command
     hover = (vehicle.mass * GRAVITY, 0.0, 0.0, 0.0)
@@ -184,7 +184,8 @@ def test_one_rotor_loe_limits_of_hover_are_one_minus_h_and_twice_that_spinning(n
     assert max(allocator(1.0 - h - 0.005).wanted_commands(hover)) <= 1.0
     assert max(allocator(1.0 - h + 0.01).wanted_commands(hover)) > 1.0
     assert spinning_hover_holds(2 * (1.0 - h) - 0.005)
-    assert not spinning_hover_holds(min(2 * (1.0 - h) + 0.01, 1.0))
+    if 2 * (1.0 - h) + 0.01 <= 1.0:  # (for h = 0.50 the edge is a lost rotor)
+        assert not spinning_hover_holds(2 * (1.0 - h) + 0.01)
 
 
 # ------------------------------------------------------------------ wrench_qp vs lsq_linear

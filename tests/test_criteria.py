@@ -64,6 +64,10 @@ def judge(success, *args, **kwargs):
     ({'no_crash': {'expect': 'maybe'}}, 'success.no_crash.expect'),
     ({'touchdown': 1.0}, 'success.touchdown must be a mapping'),
     ({'reach': {'position': [1, 2], 'by': 3, 'tolerance': 0.1}}, 'success.reach.position'),
+    ({'fault_named': {'rotor': True, 'by': 1.0}}, 'success.fault_named.rotor'),
+    ({'fault_named': {'rotor': 1, 'by': 1.0, 'loe': 1.5}}, 'success.fault_named.loe'),
+    ({'rmse': {'below': -0.1}}, 'success.rmse.below'),
+    ({'rmse': {1: 2, 'below': 0.1}}, "unknown field '1'"),
 ])
 def test_bad_criteria_are_refused_naming_the_field(success, named):
     with pytest.raises(CriteriaError, match=named.replace('.', r'\.').replace('(', r'\(')):
@@ -129,14 +133,24 @@ def test_modes_in_the_wrong_order_and_a_vehicle_still_flying_fail():
     result = judge({'modes': {'sequence': ['LANDING', 'EMERGENCY']},
                     'touchdown': {'max_speed': 1.0, 'max_tilt': 45.0}},
                    mode_times=[(4.3, 1), (5.0, 3)], land=False)
-    assert result['modes'] == (False, 'EMERGENCY never entered (EMERGENCY at 4.30 s, '
-                                      'LANDING at 5.00 s)')
+    assert result['modes'] == (False, 'EMERGENCY never entered after 5 s (EMERGENCY at '
+                                      '4.30 s, LANDING at 5.00 s)')
     assert not result['touchdown'][0] and 'not on the ground' in result['touchdown'][1]
 
 
+def test_modes_count_from_the_first_event_and_each_entry_once():
+    """An EMERGENCY before the first event (4 s) does not meet the sequence, and one LANDING
+    entry does not meet [LANDING, LANDING]."""
+    early = judge({'modes': {'sequence': ['EMERGENCY']}}, mode_times=[(3.0, 1), (5.0, 3)])
+    assert early['modes'] == (False, 'EMERGENCY never entered after 4 s (EMERGENCY at 3.00 s, '
+                                     'LANDING at 5.00 s)')
+    twice = judge({'modes': {'sequence': ['LANDING', 'LANDING']}}, mode_times=[(5.0, 3)])
+    assert not twice['modes'][0]
+
+
 def test_expect_fail_passes_when_the_criterion_fails_and_fails_when_it_holds():
-    """A failure variant (the plain law at 60 %, clip on the helix) states the criterion its
-    success variant meets and expects it to fail."""
+    """A failure variant (the plain law at 60 %) states the criterion its success variant
+    meets and expects it to fail."""
     crashed = flight()
     crashed[1].update(crashed=True, crash_reason='tilt beyond 90 deg')
     success = check_success({'no_crash': {'expect': 'fail', 'source': 'Fig. 5.20'}})

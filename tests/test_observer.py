@@ -411,7 +411,6 @@ def test_supervisor_stays_safe_at_30_percent():
     assert run.fault[-1].loss_of_effectiveness[0] == pytest.approx(0.3, abs=0.05)
 
 
-
 def test_the_thesis_rule_compares_epsilon_m_0_4_with_the_5_15_signal():
     """Given fault_rule thesis_5_15 (epsilon_m = 0.4 on the (5.15) signal, as printed), then at
     30 % LoE the signal (0.75 x 0.3 / 0.7 = 0.32) keeps SAFE, and at 40 % (0.50) it enters
@@ -430,6 +429,7 @@ def test_the_thesis_rule_compares_epsilon_m_0_4_with_the_5_15_signal():
     assert all(d.mode == MODE_SAFE for d in fitted.decision)
     with pytest.raises(ValueError, match='loe_fit, thesis_5_15'):
         Supervisor(VEHICLE, SupervisorParams(fault_rule='5.15'))
+
 
 Estimate = namedtuple('Estimate', 'loss_of_effectiveness')
 State = namedtuple('State', 'position velocity')

@@ -68,7 +68,8 @@ def scenario_with(name, vehicle, directory):
 
 def figures(out, after):
     """What the sweep tables: outcome, modes, and the response after the first event."""
-    summary = json.load(open(os.path.join(out, 'summary.json'), encoding='utf-8'))
+    with open(os.path.join(out, 'summary.json'), encoding='utf-8') as stream:
+        summary = json.load(stream)
     messages = read_messages(os.path.join(out, 'bag'),
                              ['/sim/ground_truth', '/reference', '/motors/command',
                               '/supervisor/state'])

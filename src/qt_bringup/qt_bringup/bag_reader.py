@@ -3,6 +3,7 @@
 Every helper here decodes with the type definitions stored in the bag itself, so a bag stays
 readable without this workspace's message packages.
 """
+import math
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +72,18 @@ def read_for_summary(bag_dir, decoded, stamped):
 def stamps(messages):
     """Header stamps [s] of ``messages`` as an array."""
     return np.array([stamp_to_ns(m.header.stamp) for m in messages], dtype=float) / 1e9
+
+
+def state_messages(messages):
+    """The recorded vehicle states of decoded ``messages``: the true state (/sim/ground_truth)
+    when the plant published it, else /odom (noisy); [] if neither."""
+    return messages.get('/sim/ground_truth') or messages.get('/odom', [])
+
+
+def tilts_deg(messages):
+    """Tilt [deg] (angle between body z and world z) of nav_msgs/Odometry messages."""
+    return np.degrees([math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y))))
+                       for q in (m.pose.pose.orientation for m in messages)])
 
 
 def odometry_positions(messages):

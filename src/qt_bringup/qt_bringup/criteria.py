@@ -13,9 +13,14 @@ import math
 
 import numpy as np
 
-from qt_bringup.bag_reader import odometry_positions, stamps
+from qt_bringup.bag_reader import odometry_positions, stamps, state_messages, tilts_deg
 
 MODE_NAMES = ('SAFE', 'EMERGENCY', 'SAFE_ZONE', 'LANDING', 'LANDED')  # qt_msgs/SupervisorState
+
+
+def mode_name(mode):
+    """The name of a SupervisorState mode number (the number itself if unknown)."""
+    return MODE_NAMES[mode] if 0 <= mode < len(MODE_NAMES) else str(mode)
 GROUND = 0.05      # [m] altitude that counts as on the ground (the supervisor's landed_altitude)
 FINAL_DESCENT = 0.3  # [m] touchdown tilt: the largest over the last descent below this height
 
@@ -35,7 +40,11 @@ def _numbers(count):
     return check
 
 
-def _modes(value):
+def _non_negative(value):
+    return _number(value) and value >= 0
+
+
+def _mode_list(value):
     return isinstance(value, list) and value and all(v in MODE_NAMES for v in value)
 
 
@@ -44,21 +53,22 @@ REQUIRED = object()
 _TIME = (_number, 'a number [s]')
 SCHEMA = {
     'no_crash': {},
-    'max_position_error': {'below': (_number, 'a number [m]', REQUIRED),
+    'max_position_error': {'below': (_non_negative, 'a number >= 0 [m]', REQUIRED),
                            'after': (*_TIME, 0.0), 'until': (*_TIME, math.inf)},
-    'max_altitude_loss': {'below': (_number, 'a number [m]', REQUIRED)},
-    'rmse': {'below': (_number, 'a number [m]', REQUIRED), 'after': (*_TIME, 0.0),
+    'max_altitude_loss': {'below': (_non_negative, 'a number >= 0 [m]', REQUIRED)},
+    'rmse': {'below': (_non_negative, 'a number >= 0 [m]', REQUIRED), 'after': (*_TIME, 0.0),
              'until': (*_TIME, math.inf)},
     'reach': {'position': (_numbers(3), '[x, y, z] [m]', REQUIRED),
-              'by': (*_TIME, REQUIRED), 'tolerance': (_number, 'a number [m]', REQUIRED)},
-    'modes': {'sequence': (_modes, f'a list of {", ".join(MODE_NAMES)}', REQUIRED),
+              'by': (*_TIME, REQUIRED),
+              'tolerance': (_non_negative, 'a number >= 0 [m]', REQUIRED)},
+    'modes': {'sequence': (_mode_list, f'a list of {", ".join(MODE_NAMES)}', REQUIRED),
               'within': (_numbers(None), 'a list of numbers [s], one per mode', None)},
-    'touchdown': {'max_speed': (_number, 'a number [m/s]', REQUIRED),
-                  'max_tilt': (_number, 'a number [deg]', REQUIRED)},
-    'fault_named': {'rotor': (lambda v: v in (1, 2, 3, 4), '1, 2, 3 or 4', REQUIRED),
-                    'by': (_number, 'a number [s] after the first event', REQUIRED),
-                    'loe': (_number, 'a number in [0, 1]', None),
-                    'loe_tolerance': (_number, 'a number', 0.1)},
+    'touchdown': {'max_speed': (_non_negative, 'a number >= 0 [m/s]', REQUIRED),
+                  'max_tilt': (_non_negative, 'a number >= 0 [deg]', REQUIRED)},
+    'fault_named': {'rotor': (lambda v: type(v) is int and 1 <= v <= 4, '1, 2, 3 or 4', REQUIRED),
+                    'by': (_non_negative, 'a number [s] after the first event', REQUIRED),
+                    'loe': (lambda v: _number(v) and 0 <= v <= 1, 'a number in [0, 1]', None),
+                    'loe_tolerance': (_non_negative, 'a number >= 0', 0.1)},
     'motors_saturated': {'value': (lambda v: isinstance(v, bool), 'true or false', REQUIRED),
                          'after': (_number, 'a number [s] (default: the first event)', None)},
 }
@@ -85,7 +95,7 @@ def check_success(success):
             raise CriteriaError(f'success.{kind} must be a mapping of its fields '
                                 f'({", ".join(SCHEMA[kind]) or "none"}), got {spec!r}')
         fields = {**SCHEMA[kind], **COMMON}
-        unknown = sorted(set(spec) - set(fields))
+        unknown = sorted(map(str, set(spec) - set(fields)))
         if unknown:
             raise CriteriaError(f'success.{kind}: unknown field {unknown[0]!r}; it takes '
                                 f'{", ".join(fields)}')
@@ -131,10 +141,11 @@ def describe(kind, spec):
             f' (within {", ".join(f"{w:g}" for w in s["within"])} s)'),
         'touchdown': lambda s: f'touchdown below {s["max_speed"]:g} m/s and '
                                f'{s["max_tilt"]:g} deg',
-        'fault_named': lambda s: f'M{s["rotor"]} named within {s["by"]:g} s' + (
+        'fault_named': lambda s: f'M{s["rotor"]} named within {s["by"]:g} s of the first event' + (
             '' if s['loe'] is None else f', LoE {s["loe"]:g} +- {s["loe_tolerance"]:g}'),
-        'motors_saturated': lambda s: ('motors saturate' if s['value']
-                                       else 'no motor saturates'),
+        'motors_saturated': lambda s: ('motors saturate' if s['value'] else 'no motor saturates')
+                                      + (' after the first event' if s['after'] is None
+                                         else f' after {s["after"]:g} s'),
     }[kind](spec)
     expected = ' (expected to fail)' if spec['expect'] == 'fail' else ''
     return f'{text}{expected} [{spec["source"]}]'
@@ -213,12 +224,15 @@ def _rmse(spec, messages, figures, start):
     return value < spec['below'], f'position RMSE {value:.4f} m (limit {spec["below"]:g} m)'
 
 
-def _positions(messages):
-    return odometry_positions(messages.get('/sim/ground_truth') or _need(messages, '/odom'))
+def _states(messages):
+    states = state_messages(messages)
+    if not states:
+        raise _Missing('no /sim/ground_truth or /odom recorded')
+    return states
 
 
 def _reach(spec, messages, figures, start):
-    t, position = _positions(messages)
+    t, position = odometry_positions(_states(messages))
     distance = np.linalg.norm(position[t >= spec['by']] - np.array(spec['position']), axis=1)
     if not distance.size:
         raise _Missing(f'the run ended before {spec["by"]:g} s')
@@ -234,7 +248,7 @@ def mode_changes(states):
     changes, last = [], states[0].mode if states else None
     for state, t in zip(states, stamps(states)):
         if state.mode != last:
-            changes.append((float(t), MODE_NAMES[state.mode]))
+            changes.append((float(t), mode_name(state.mode)))
             last = state.mode
     return changes
 
@@ -242,31 +256,29 @@ def mode_changes(states):
 def _modes(spec, messages, figures, start):
     changes = mode_changes(_need(messages, '/supervisor/state'))
     seen = ', '.join(f'{mode} at {t:.2f} s' for t, mode in changes) or 'SAFE throughout'
+    later = [(t, mode) for t, mode in changes if t >= start]
     since, index = start, 0
     for position, wanted in enumerate(spec['sequence']):
-        while index < len(changes) and changes[index][1] != wanted:
+        while index < len(later) and later[index][1] != wanted:
             index += 1
-        if index == len(changes):
-            return False, f'{wanted} never entered ({seen})'
-        t = changes[index][0]
+        if index == len(later):
+            return False, f'{wanted} never entered after {since:g} s ({seen})'
+        t = later[index][0]
         if spec['within'] is not None and t - since > spec['within'][position]:
             return False, (f'{wanted} entered {t - since:.2f} s after the previous step, limit '
                            f'{spec["within"][position]:g} s ({seen})')
-        since = t
+        since, index = t, index + 1
     return True, seen
 
 
 def _touchdown(spec, messages, figures, start):
-    t, position = _positions(messages)
+    t, position = odometry_positions(_states(messages))
     z = position[:, 2]
     if z[-1] > GROUND:
         return False, f'not on the ground at the end (altitude {z[-1]:.2f} m)'
     above = np.flatnonzero(z > FINAL_DESCENT)
     last_descent = slice(above[-1] + 1 if above.size else 0, None)
-    odometry = messages.get('/sim/ground_truth') or messages['/odom']
-    quaternions = [m.pose.pose.orientation for m in odometry][last_descent]
-    tilt = max((math.degrees(math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y)))))
-                for q in quaternions), default=0.0)
+    tilt = float(max(tilts_deg(_states(messages)[last_descent]), default=0.0))
     speed = figures.get('max_impact_speed')
     if speed is None:
         raise _Missing('no /sim/status recorded')

@@ -4,7 +4,8 @@ import math
 import numpy as np
 
 from qt_bringup import criteria
-from qt_bringup.bag_reader import position_errors, read_for_summary, stamps
+from qt_bringup.bag_reader import (position_errors, read_for_summary, stamps, state_messages,
+                                   tilts_deg)
 from qt_common.conventions import stamp_to_ns
 
 # Topics published on a regular grid of control steps (every step, or every p steps) for the
@@ -32,11 +33,11 @@ def flight_figures(messages, events=()):
         'max_impact_speed': _round(last.impact_speed) if last else None,
         'simulated_time': _round(stamp_to_ns(last.header.stamp) / 1e9) if last else None,
         'command_timeouts': int(last.command_timeouts) if last else None,
-        'modes_entered': sorted({criteria.MODE_NAMES[m.mode]
+        'modes_entered': sorted({criteria.mode_name(m.mode)
                                  for m in messages.get('/supervisor/state', [])}),
     }
     # Errors are measured on the true state when the plant published it (noisy odom otherwise).
-    odometry = messages.get('/sim/ground_truth') or messages.get('/odom', [])
+    odometry = state_messages(messages)
     setpoints = messages.get('/reference', [])
     if odometry and setpoints:
         t, error = position_errors(odometry, setpoints)
@@ -60,8 +61,7 @@ def disturbance_response(odometry, setpoints, t_event):
         return None
     quaternions = [m.pose.pose.orientation for m in odometry]
     referenced = np.isin(stamps(odometry), t)  # the samples position_errors kept
-    tilt = np.degrees([math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y))))
-                       for q in quaternions])[referenced]
+    tilt = tilts_deg(odometry)[referenced]
     yaw = np.degrees([math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
                       for q in quaternions])[referenced]
     return {

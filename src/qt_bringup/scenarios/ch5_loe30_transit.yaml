@@ -29,4 +29,4 @@ success:
   no_crash: true
   reach: {position: [3.0, 0.0, 2.0], by: 12.0, tolerance: 0.1,
           source: "section 5.3.1, Figs. 5.16-5.19: recovered and converges to the goal (ours: 0.1 m from 12 s)"}
-  fault_named: {rotor: 1, by: 0.5, loe: 0.3, loe_tolerance: 0.1, source: "Fig. 5.19 (ours: 0.5 s, 0.1)"}
+  fault_named: {rotor: 1, by: 0.5, loe: 0.3, loe_tolerance: 0.1, source: "Fig. 5.18 (ours: 0.5 s, 0.1)"}

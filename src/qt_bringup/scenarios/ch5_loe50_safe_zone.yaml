@@ -25,7 +25,7 @@ nodes:
   allocator: {mode: wrench_qp, use_observer: true}
 success:
   no_crash: true
-  modes: {sequence: [EMERGENCY, SAFE_ZONE, LANDING, LANDED], within: [1.0, 3.0, 10.0, 10.0],
+  modes: {sequence: [EMERGENCY, SAFE_ZONE, LANDING, LANDED], within: [1.0, 1.5, 6.0, 6.0],
           source: "flight E-3, Figs. 5.30-5.33: E_M, the safe set-point (2, 0, 2), then the landing (ours: the time limits)"}
   reach: {position: [2.0, 0.0, 0.0], by: 14.9, tolerance: 0.2, source: "ours: landed in the safe zone"}
   touchdown: {max_speed: 1.0, max_tilt: 30.0, source: "ours"}

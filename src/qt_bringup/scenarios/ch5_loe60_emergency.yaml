@@ -29,6 +29,6 @@ nodes:
   allocator: {mode: wrench_qp, use_observer: true}
 success:
   no_crash: true
-  modes: {sequence: [EMERGENCY, LANDING, LANDED], within: [0.5, 3.0, 10.0],
+  modes: {sequence: [EMERGENCY, LANDING, LANDED], within: [0.5, 1.5, 6.0],
           source: "section 5.3.1, Figs. 5.20-5.22: E_M, the altitude recovered, a safe landing (ours: the time limits)"}
   touchdown: {max_speed: 1.0, max_tilt: 30.0, source: "ours: 'landing in a safe way'"}

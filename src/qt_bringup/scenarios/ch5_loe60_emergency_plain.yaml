@@ -1,6 +1,7 @@
 # The failure side of ch5_loe60_emergency (section 5.3.1, Figs. 5.20-5.21): the same 60 % LoE
-# on M1 at 4.5 s with the plain linear state feedback (5.3), no observer compensation and no
-# supervisor. The thesis: "the vehicle crashes". This file expects the crash: it states the
+# on M1 at 4.5 s with the plain linear state feedback (5.3): the observer's compensation is off
+# and its supervisor stays in S_M (supervise: false), so the controller and the allocator fly
+# the plain law. The thesis: "the vehicle crashes". This file expects the crash: it states the
 # criterion ch5_loe60_emergency meets (no crash) and expects it to fail.
 description: "ch5_loe60_emergency with the plain linear feedback, the thesis's crash (section 5.3)"
 duration: 12.0

@@ -175,7 +175,8 @@ class Supervisor:
     def update(self, t, estimate, state, reference=None):
         """One decision at time ``t`` [s].
 
-        ``estimate``: the rotor-fault estimate (anything with ``loss_of_effectiveness``, e.g.
+        ``estimate``: the rotor-fault estimate (anything with ``loss_of_effectiveness``, and
+        ``fault_signal`` for ``fault_rule`` thesis_5_15, e.g.
         :class:`qt_observer.rotor_faults.RotorFaultEstimate`); ``state``: the vehicle state
         (``position``, ``velocity`` [m, m/s] in map, e.g. qt_common.state.VehicleState);
         ``reference``: the nominal reference now (anything with ``position``), whose position

@@ -1,6 +1,6 @@
 # Parrot AR.Drone 2.0 (indoor hull) with the thrust margin the thesis's chapter-5 results point
-# to: hover at h = 0.60 of each rotor's full thrust. The same vehicle as ardrone2 (T/W 2) but for
-# the top rotor speed. Not the default yet: docs/ERRATA.md ("Vehicle") tables which of the
+# to: hover at h = 0.60 of each rotor's full thrust. It differs from ardrone2 (whose T/W is 2)
+# only in the top rotor speed. Not the default yet: docs/ERRATA.md ("Vehicle") tables which of the
 # thesis's outcomes hold on it and which of its own figures contradict h = 0.60.
 name: ardrone2_h60
 mass: 0.420                 # [kg] thesis Table 4.2 (Table 3.6 gives 0.432 kg)
