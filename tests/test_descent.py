@@ -190,3 +190,16 @@ def test_the_descent_on_the_imu_sinks_slowly_level_and_stops_on_the_ground():
     assert sim.impact_speed < 0.5
     assert wrench == (0.0, 0.0, 0.0, 0.0)
     assert abs(sim.velocity[2]) < 1e-9 and max(abs(w) for w in sim.angular_velocity) < 0.3
+
+
+def test_the_descent_on_the_imu_does_not_take_a_vehicle_that_never_sank_for_landed():
+    """Given IMU samples of a vehicle held at hover (its descent commands not applied: an
+    overloaded machine in real time, where the plant holds stale commands), then after 3 s
+    the descent still commands a sink and does not stop the motors (a fresh-clone suite saw
+    the motors stopped 1 s into the descent at 1 m: a 4.2 m/s fall)."""
+    vehicle = load_vehicle('ardrone2')
+    descent = ImuDescent(vehicle, speed=0.3)
+    level, hover_force = quaternion_from_euler(0.0, 0.0, 0.0), (0.0, 0.0, GRAVITY)
+    for _ in range(int(3 * RATE)):
+        wrench = descent.update(1.0 / RATE, level, hover_force, (0.0, 0.0, 0.0))
+    assert not descent.landed and wrench[0] > 0.0

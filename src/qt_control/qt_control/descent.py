@@ -108,8 +108,11 @@ class ImuDescent:
     position estimate: level (:func:`level_torques` on the IMU's attitude and rates) and a
     vertical speed loop on the speed integrated from the specific force (rotated to the world
     with the IMU's attitude, gravity removed; it drifts with the accelerometer's bias). Landed
-    once that speed came back to about zero (the impact stops it) with the rates near zero for
-    ``hold`` seconds, after at least ``min_descent`` seconds: the caller then stops the motors.
+    once that speed, after it reached half the sink ``speed`` (the vehicle was descending),
+    came back to about zero (the impact stops it) with the rates near zero for ``hold``
+    seconds, after at least ``min_descent`` seconds: the caller then stops the motors. A vehicle
+    that never sank (its commands were not applied, as on an overloaded machine in real time) is
+    not taken for landed.
     """
 
     def __init__(self, vehicle, speed=0.3, gains=DescentGains(), still_speed=0.1,
@@ -119,6 +122,7 @@ class ImuDescent:
         self.hold, self.min_descent = hold, min_descent
         self.vertical_speed = 0.0   # [m/s] integrated since the descent began (from hover)
         self.landed = False
+        self._sank = False          # the speed reached half the sink speed at least once
         self._elapsed = self._still = 0.0
 
     def update(self, dt, quaternion, specific_force, angular_velocity):
@@ -127,7 +131,8 @@ class ImuDescent:
         vertical = sum(R[2][i] * specific_force[i] for i in range(3)) - GRAVITY
         self.vertical_speed += vertical * dt
         self._elapsed += dt
-        still = (abs(self.vertical_speed) < self.still_speed
+        self._sank = self._sank or self.vertical_speed < -0.5 * self.speed
+        still = (self._sank and abs(self.vertical_speed) < self.still_speed
                  and max(abs(w) for w in angular_velocity) < self.still_rate)
         self._still = self._still + dt if still else 0.0
         if self._elapsed > self.min_descent and self._still >= self.hold:

@@ -40,7 +40,8 @@ from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare, declare_vehicle
 from qt_common.state import is_finite_state, reference_from_setpoint, state_from_odometry
 from qt_control.descent import DescentGains, landing_override
-from qt_control.law import ControlOutput, Override, Reference, supervised_reference
+from qt_control.law import (ControlOutput, Override, Reference, hover_reference,
+                            supervised_reference)
 from qt_control.laws import LAWS
 from qt_control.linear_feedback import LinearFeedbackGains
 from qt_control.thrust_direction import ThrustDirectionFeedback
@@ -54,6 +55,7 @@ CAMERA_PRINCIPAL_POINT = (159.5, 119.5)      # [px] c_x, c_y
 CAMERA_ROTATION = (0.0, -1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0)  # body <- optical, row-major
 CAMERA_OFFSET = (0.0, 0.0, -0.02)            # [m] lens in base_link
 TARGET_HEIGHT = 0.10                         # [m] the AGV's chessboard top above the floor
+AIRBORNE = 0.1   # [m] above this, a vehicle without a reference yet holds its position
 
 def declare_gains(node, name):
     """Declare the gains of the law called ``name`` as ``<name>.<field>`` parameters; return
@@ -186,6 +188,7 @@ class Controller(LockstepNode, Node):
         self.sync = LockstepSync(step_period_ns(control_rate), inputs, lockstep)
         self.last_output = ControlOutput(0.0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
         self.invalid_steps = 0
+        self.hold = None               # the reference flown before the first one came
         self.publisher = wire.Publisher(self, ControlEffort, 'control/nominal', qos.LIVELY)
         self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
         # lockstep: the reference or replanner node, whose death is told by its lease; real
@@ -226,6 +229,19 @@ class Controller(LockstepNode, Node):
         return landing_override(self.landing_start, state.position, state.velocity,
                                 self.landing)
 
+    def hold_before_reference(self, state):
+        """Before the first reference (real time: the reference node came up late), hold the
+        first measured position in the air; resting on the ground (below AIRBORNE), stay
+        there with the motors off."""
+        if self.hold is None:
+            if state.position[2] < AIRBORNE:
+                raise ValueError('no reference received yet')
+            yaw = euler_from_quaternion(state.quaternion)[2]
+            self.hold = hover_reference(state.position, yaw)
+            self.get_logger().warning(f'no reference yet: holding {tuple(state.position)} '
+                                      f'until one comes')
+        return self.hold
+
     def effort(self, stamp, odom, setpoint, supervisor=None):
         """The law's output for one step, or the safe hold output with the reason."""
         problem = ''
@@ -235,8 +251,9 @@ class Controller(LockstepNode, Node):
             if not is_finite_state(state):
                 raise ValueError('odom has non-finite values')
             if setpoint is None:
-                raise ValueError('no reference received yet')
-            reference = Reference(*reference_from_setpoint(setpoint))
+                reference = self.hold_before_reference(state)
+            else:
+                reference = Reference(*reference_from_setpoint(setpoint))
             override = self.reference_loss_override(stamp, state) or \
                 supervisor_override(supervisor)
             if override is not None and override.motors_off:
