@@ -67,35 +67,26 @@ def test_controller_holds_a_finite_output_on_nan_odometry(ros_node, start_node):
     assert bad.thrust == good.thrust  # the last valid effort is held
 
 
+@pytest.mark.parametrize('z', [1.0, 0.0])
 def test_controller_without_a_reference_yet_holds_in_the_air_and_idles_on_the_ground(
-        ros_node, start_node):
+        ros_node, start_node, z):
     """Given a real-time controller (lockstep off) whose reference has not come yet (a fresh
     clone's suite saw a real-time run fall from 1 m this way: 1.4 s of zero thrust), when odom
-    at 1 m arrives, then it answers a valid hover effort holding that position (resting on
-    the ground it answers zero thrust, marked not valid: the next test)."""
+    at 1 m arrives, then it answers a valid hover effort holding that position; resting on the
+    ground (z = 0), it answers zero thrust, marked not valid."""
     node, executor = ros_node
     answers = []
     node.create_subscription(ControlEffort, 'control/nominal', answers.append, qos.LOCKSTEP)
     odom_pub = node.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
     start_node('qt_control', 'controller', '-p', 'lockstep:=false')
     assert spin_until(executor, lambda: odom_pub.get_subscription_count())
-    odom_pub.publish(odometry(2_000_000, z=1.0))
+    odom_pub.publish(odometry(2_000_000, z=z))
     assert spin_until(executor, lambda: answers), 'no answer without a reference'
-    assert answers[0].valid and answers[0].thrust == pytest.approx(0.42 * 9.80665, rel=1e-6)
-
-
-def test_controller_on_the_ground_without_a_reference_keeps_the_motors_off(ros_node,
-                                                                            start_node):
-    node, executor = ros_node
-    answers = []
-    node.create_subscription(ControlEffort, 'control/nominal', answers.append, qos.LOCKSTEP)
-    odom_pub = node.create_publisher(Odometry, 'odom', qos.LOCKSTEP)
-    start_node('qt_control', 'controller', '-p', 'lockstep:=false')
-    assert spin_until(executor, lambda: odom_pub.get_subscription_count())
-    odom_pub.publish(odometry(2_000_000, z=0.0))
-    assert spin_until(executor, lambda: answers), 'no answer without a reference'
-    assert not answers[0].valid and answers[0].thrust == 0.0
-    assert answers[0].status == 'no reference received yet'
+    if z > 0:
+        assert answers[0].valid and answers[0].thrust == pytest.approx(0.42 * 9.80665, rel=1e-6)
+    else:
+        assert not answers[0].valid and answers[0].thrust == 0.0
+        assert answers[0].status == 'no reference received yet'
 
 
 def supervisor_state(stamp_ns, z, motors_off=False):
