@@ -59,3 +59,31 @@ def test_lagged_input_is_the_one_of_the_previous_step():
     assert sync.next_step() is None and sync.missing() == ['command']
     sync.push('command', message(4, 'applied'))
     assert sync.next_step()[2]['command'].value == 'applied'
+
+
+def liveliness(alive_count):
+    """The field of rclpy's QoSLivelinessChangedInfo that LostPublishers reads."""
+    return SimpleNamespace(alive_count=alive_count)
+
+
+def test_a_lost_publisher_is_dead_only_once_it_stayed_lost(monkeypatch):
+    """Given a publisher seen alive, reported lost, alive again (a starved process) and lost
+    again, then it is confirmed dead only `confirm` s after the last report, the recovery is
+    counted, and the log text says both; a publisher never seen alive is never confirmed."""
+    from qt_common import lockstep
+    now = [100.0]
+    monkeypatch.setattr(lockstep.time, 'monotonic', lambda: now[0])
+    lost = lockstep.LostPublishers(confirm=1.0)
+    lost.update('never', liveliness(0))
+    lost.update('observer', liveliness(1))
+    lost.update('observer', liveliness(0))
+    now[0] += 0.6
+    lost.update('observer', liveliness(1))
+    assert lost.lost_for('observer') is None and not lost.confirmed('observer')
+    lost.update('observer', liveliness(0))
+    now[0] += 0.9
+    assert not lost.confirmed('observer')
+    now[0] += 0.2
+    assert lost.confirmed('observer') and not lost.confirmed('never')
+    assert lost.describe('observer') == 'liveliness: reported lost 1.10 s ago, 1 recoveries before'
+    assert lost.describe('never') == 'liveliness: not reported itself, 0 recoveries before'

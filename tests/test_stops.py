@@ -1,4 +1,5 @@
-"""Every node stops cleanly after SIGINT, also with both cores busy (opt-in: 20 flights)."""
+"""Every node stops cleanly after SIGINT, also with both cores busy (opt-in: 20 flights); what
+killed nodes leave in shared memory is removed."""
 import json
 import os
 import subprocess
@@ -31,3 +32,53 @@ def test_twenty_short_runs_under_load_all_stop_cleanly(tmp_path):
             process.kill()
             process.wait()
     assert [s for s in stops if s[1]] == []
+
+
+def test_the_sweep_removes_only_abandoned_shared_memory_segments(tmp_path):
+    """Given data segments locked by this process, locked by another live process, abandoned
+    long ago, abandoned a moment ago, and a port segment, then the sweep takes only the one
+    abandoned long ago."""
+    import fcntl
+    import time
+
+    from qt_common.shared_memory import SETTLE, remove_segments
+    names = ('mine', 'other', 'old', 'new', 'port7411')
+    for name in names:
+        for suffix in ('', '_el'):
+            (tmp_path / f'fastrtps_{name}{suffix}').write_bytes(b'')
+    old = time.time() - 2 * SETTLE
+    os.utime(tmp_path / 'fastrtps_old_el', (old, old))
+    mine = open(tmp_path / 'fastrtps_mine_el')
+    fcntl.flock(mine, fcntl.LOCK_EX)
+    other = subprocess.Popen([sys.executable, '-c', (
+        'import fcntl, sys, time; f = open(sys.argv[1]); fcntl.flock(f, fcntl.LOCK_EX); '
+        'print(flush=True); time.sleep(60)'), str(tmp_path / 'fastrtps_other_el')],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        other.stdout.readline()  # locked
+        assert remove_segments(shm=tmp_path) == 1
+    finally:
+        other.kill()
+        other.wait()
+        mine.close()
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == sorted(f'fastrtps_{n}{s}' for n in ('mine', 'other', 'new', 'port7411')
+                          for s in ('', '_el'))
+
+
+def test_a_node_killed_after_its_messages_were_delivered_is_a_warning(tmp_path):
+    """Given a node killed by the bring-up's stop timeout, then the run is failed for it
+    (a problem) unless its log says every message it published was acknowledged first (the
+    Fast DDS participant-deletion spin): then it is a warning naming the spin."""
+    from qt_bringup.bringup import hung_stop
+    from qt_common.node_main import DELIVERED
+    flying = tmp_path / 'flying.log'
+    flying.write_text('[INFO] [1.0] [observer]: started\n')
+    destroying = tmp_path / 'destroying.log'
+    destroying.write_text(f'[INFO] [1.0] [controller]: started\nstopping: {DELIVERED} '
+                          f'0.051 s after the signal\nCurrent thread 0x1 (most recent call '
+                          f'first):\n  File "rclpy/node.py", line 1965 in destroy_node\n')
+    kind, text = hung_stop('observer', flying, '(none)')
+    assert kind == 'problems' and text.startswith('observer did not stop within 10 s')
+    kind, text = hung_stop('controller', destroying, 'destroy_node')
+    assert kind == 'warnings' and 'Fast DDS 2.14.5' in text and 'nothing was lost' in text

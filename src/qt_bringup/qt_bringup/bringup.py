@@ -29,7 +29,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from qt_common import qos
 from qt_common.lockstep import LOCKSTEP_BROKEN
-from qt_common.node_main import DUMP_SIGNAL
+from qt_common.node_main import DELIVERED, DUMP_SIGNAL
+from qt_common.shared_memory import remove_segments
 from qt_msgs.msg import SimEvent, SimStatus
 from qt_bringup.bag_recover import recover
 from qt_bringup.domains import DomainClaim
@@ -73,6 +74,22 @@ def parse_overrides(items):
             parsed = value  # structured values travel as YAML text (e.g. plant.schedule)
         overrides.setdefault(node, {})[param] = parsed
     return overrides
+
+
+def hung_stop(name, log_path, python_stacks):
+    """('problems' or 'warnings', text) for node ``name`` that had to be killed because it did
+    not stop within STOP_TIMEOUT. A warning when its log says every message it published was
+    acknowledged before (``node_main.DELIVERED``): it hung destroying its DDS participant,
+    which Fast DDS 2.14.5 now and then spins in forever, and the run lost nothing."""
+    with open(log_path, encoding='utf-8', errors='replace') as stream:
+        delivered = any(DELIVERED in line for line in stream)
+    where = (f'its native stacks are at the end of {log_path}; its Python stacks:\n'
+             f'{python_stacks}')
+    if delivered:
+        return 'warnings', (f'{name} hung after {DELIVERED} (in its DDS participant\'s '
+                            f'deletion, a Fast DDS 2.14.5 spin): killed after '
+                            f'{STOP_TIMEOUT:g} s; nothing was lost; {where}')
+    return 'problems', f'{name} did not stop within {STOP_TIMEOUT:g} s: killed; {where}'
 
 
 class NodeProcess:
@@ -162,6 +179,7 @@ class Run:
         self.flight_wall_time = None  # [s] wall time from START to the plant's finished
         self.interrupted = False
         self.problems = []
+        self.warnings = []
         # the recorder's death never ends a flight: its bag is recovered at the end
         self.fly_on_death = {'recorder'} | {
             name.strip() for name in os.environ.get('QT_RUN_FLY_ON_DEATH', '').split(',')
@@ -308,6 +326,7 @@ class Run:
         if not self.realtime:
             self.problems += self.lockstep_breaks()
         summary = summarize(self.scenario, bag_dir, problems=self.problems,
+                            warnings=self.warnings,
                             interrupted=self.interrupted, lockstep=not self.realtime,
                             wall_time=time.monotonic() - wall_start,
                             strict_realtime=self.strict_realtime)
@@ -338,7 +357,9 @@ class Run:
         self.status = msg
 
     def shutdown(self):
-        """Stop every node (the recorder last, after it drained); nothing is left behind.
+        """Stop every node (the recorder last, after it drained); nothing is left behind
+        (the shared-memory segments of killed nodes are removed,
+        ``qt_common.shared_memory``).
 
         The nodes are interrupted together; each waits until its messages are delivered
         before it exits (``qt_common.node_main``), so the recorder, still running, gets them.
@@ -350,10 +371,8 @@ class Run:
         for name, process in nodes.items():
             status = process.stop(STOP_TIMEOUT)
             if status is None:
-                self.problems.append(f'{name} did not stop within {STOP_TIMEOUT:g} s: killed; '
-                                     f'its native stacks are at the end of '
-                                     f'{process.log_path}; its Python stacks:\n'
-                                     f'{process.python_stacks()}')
+                kind, text = hung_stop(name, process.log_path, process.python_stacks())
+                getattr(self, kind).append(text)
             elif status != 0 and name not in died_before:
                 self.problems.append(f'{name} exited with status {status} when stopped')
         recorder = self.processes.get('recorder')
@@ -368,3 +387,4 @@ class Run:
                 count = recover(self.bag_dir)
                 self.problems.append(f'the bag was not closed by its recorder; recovered '
                                      f'{count} messages, up to its last complete chunk')
+        remove_segments()  # left by this run's killed nodes, or any run's before

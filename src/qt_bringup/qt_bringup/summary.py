@@ -154,14 +154,15 @@ def realtime_warnings(figures):
 
 
 def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None,
-              lockstep=True, strict_realtime=False):
+              lockstep=True, strict_realtime=False, warnings=()):
     """The summary dict of a run whose bag is ``bag_dir`` (None if it never started); a lockstep
     run's problems include :func:`lockstep_problems`; a real-time run has a ``realtime``
     section, and what it did not keep up with under ``warnings`` (problems with
-    ``strict_realtime``)."""
+    ``strict_realtime``), after the bring-up's own ``warnings``."""
     summary = {'scenario': scenario['name'], 'seed': scenario['seed'],
                'duration': scenario['duration'], 'bag': bag_dir,
-               'wall_time': _round(wall_time, 2), 'problems': list(problems), 'warnings': []}
+               'wall_time': _round(wall_time, 2), 'problems': list(problems),
+               'warnings': list(warnings)}
     figures = {}
     if bag_dir is not None:
         try:

@@ -256,23 +256,32 @@ class LostPublishers:
     def __init__(self, confirm):
         self.confirm = confirm
         self._seen, self._since = set(), {}
+        self.recoveries = collections.Counter()  # name -> times reported lost, then alive
 
     def update(self, name, info):
         """A liveliness event of the publisher(s) of ``name``."""
         if info.alive_count > 0:
             self._seen.add(name)
-            self._since.pop(name, None)
+            if self._since.pop(name, None) is not None:
+                self.recoveries[name] += 1
         elif name in self._seen:
             self._since.setdefault(name, time.monotonic())
 
-    def reported(self, name):
-        """The liveliness reports ``name`` lost now."""
-        return name in self._since
+    def lost_for(self, name):
+        """Seconds since ``name`` was reported lost, or None while it is alive."""
+        since = self._since.get(name)
+        return None if since is None else time.monotonic() - since
 
     def confirmed(self, name):
         """``name`` has been lost for ``confirm`` seconds."""
-        since = self._since.get(name)
-        return since is not None and time.monotonic() - since >= self.confirm
+        lost = self.lost_for(name)
+        return lost is not None and lost >= self.confirm
+
+    def describe(self, name):
+        """How the loss of ``name`` was reported, for the log line that acts on it."""
+        lost = self.lost_for(name)
+        when = 'not reported itself' if lost is None else f'reported lost {lost:.2f} s ago'
+        return f'liveliness: {when}, {self.recoveries[name]} recoveries before'
 
 
 class LockstepNode:
@@ -314,7 +323,7 @@ class LockstepNode:
         its last message when it is held)."""
         held = name in self._hold_when_lost
         self.get_logger().error(f'{LOCKSTEP_BROKEN}: {name}: its publisher is lost '
-                                f'(liveliness, {LOSS_CONFIRM:g} s): going on '
+                                f'({self.lost_inputs.describe(name)}): going on '
                                 f'{"with its last message" if held else "without it"}')
         if held:
             self.sync.inputs[name].period = 0  # never waited for: the latest is used

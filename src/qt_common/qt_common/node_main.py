@@ -9,8 +9,6 @@ import traceback
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from qt_common.lockstep import spin_lean
@@ -22,6 +20,10 @@ FLUSH_TIMEOUT = 5.0  # [s] wall time a stopping node waits for its messages to b
 
 
 DUMP_SIGNAL = signal.SIGUSR1  # makes a node write every thread's Python stack to its log
+# A stopping node's log line once every subscriber has what it published: its run lost nothing
+# should it hang after it (Fast DDS 2.14.5 can spin forever deleting the participant: the
+# bring-up's hung_stop, docs/ARCHITECTURE.md).
+DELIVERED = 'every published message acknowledged'
 
 
 class StopRequest:
@@ -72,32 +74,12 @@ def flush_publishers(node, timeout=FLUSH_TIMEOUT):
     return True
 
 
-def keep_participant(node):
-    """A hidden node beside ``node`` that is never destroyed, so that destroying ``node`` does
-    not delete the process's DDS participant: the process exits with the participant alive.
-
-    Fast DDS 2.14.5 (the pinned ``ros-fastrtps``) can spin forever deleting a participant:
-    ``rmw_fastrtps`` clears its listener with an infinite timeout, which ``set_listener``
-    turns into a busy wait holding the listener mutex, and a discovery callback in progress
-    (a peer that stops at the same moment removing its writers) waits for that mutex to finish.
-    CI caught a controller there (gdb: ``DomainParticipant::set_listener`` under
-    ``rmw_destroy_node``, a UDP thread in ``onWriterDiscovery`` blocked on a mutex); eight
-    nodes on shared topics stopped at once 100 times on a loaded machine hung once in 800.
-    ``node``'s destruction still removes its publishers, subscriptions and graph entry at once;
-    peers forget the participant when its lease runs out.
-    """
-    return Node(f'_{node.get_name()}_exiting', namespace=node.get_namespace(),
-                use_global_arguments=False, enable_rosout=False, start_parameter_services=False,
-                parameter_overrides=[Parameter('start_type_description_service', value=False)])
-
-
 def run_node(node_class, args=None):
     """Create ``node_class()``, spin it with :func:`spin_lean` (or the node's ``spin_loop``,
     a function of the same signature) until SIGINT or SIGTERM, return a status.
 
     On the signal the node stops computing, waits for its published messages to be delivered
-    (:func:`flush_publishers`), and is destroyed, its DDS participant kept for the process
-    to exit with (:func:`keep_participant`). A refused parameter exits with status 2 and a
+    (:func:`flush_publishers`), and is destroyed. A refused parameter exits with status 2 and a
     message naming it and its accepted range; any other exception is logged with its traceback
     and exits with status 1.
     """
@@ -128,9 +110,11 @@ def run_node(node_class, args=None):
         phases = [f'loop left {stop.since():.3f} s']
         if node is not None:
             if rclpy.ok():
-                flush_publishers(node)
+                delivered = flush_publishers(node)
                 phases.append(f'messages acknowledged {stop.since():.3f} s')
-                keep_participant(node)
+                if delivered:  # for the bring-up, should the node hang in destroy_node
+                    print(f'stopping: {DELIVERED} {stop.since():.3f} s after the signal',
+                          file=sys.stderr, flush=True)
             node.destroy_node()
             phases.append(f'node destroyed {stop.since():.3f} s')
         rclpy.try_shutdown()
@@ -143,8 +127,7 @@ def run_node(node_class, args=None):
 def main_for(node_class):
     """A console-script entry point for ``node_class``.
 
-    The process ends with ``os._exit`` once the node is destroyed and rclpy shut down (its
-    participant left to the exit, :func:`keep_participant`): the
+    The process ends with ``os._exit`` once the node is destroyed and rclpy shut down: the
     interpreter's own teardown (garbage collection of native DDS, rclpy and solver objects in
     no set order, while middleware threads may still run) now and then crashed a node after
     its work was done (SIGSEGV when stopped), which a run reports as a failure.

@@ -225,7 +225,8 @@ class Allocator(LockstepNode, Node):
             silent = now - self.last_nominal
             self.get_logger().error(f'controller silent for {silent:.2f} s: controlled descent '
                                     f'from the step after {self.last_answered / 1e9:.3f} s '
-                                    f'({self.silences} time{"s" if self.silences > 1 else ""})')
+                                    f'({self.silences} time{"s" if self.silences > 1 else ""}; '
+                                    f'{self.lost_controller.describe("controller")})')
             self.answer_pending()
 
     def answer_pending(self):
