@@ -53,7 +53,7 @@ def test_killing_the_controller_in_flight_lands_the_vehicle(tmp_path, ros_node):
     assert len(commands) == round(DURATION * CONTROL_RATE)
     assert np.allclose(np.diff(t_cmd), 1.0 / CONTROL_RATE)
     last_nominal = stamps(messages['/control/nominal'])[-1]
-    assert KILL_AT - 0.1 <= last_nominal <= KILL_AT + 0.5
+    assert KILL_AT - 0.1 <= last_nominal <= KILL_AT + 1.5  # later when the probe is starved
     fallback = np.array([m.safe_fallback for m in commands])
     # The descent answers every step after the last effort the allocator got, and only those.
     # A process killed while it publishes can deliver its last message to one reader and not

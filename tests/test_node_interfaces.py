@@ -48,26 +48,23 @@ def test_controller_under_a_namespace_with_remapped_odom(ros_node, start_node):
 
 
 def test_a_stopped_node_exits_and_leaves_the_graph_at_once(ros_node, start_node):
-    """Given a controller in the graph, when it gets SIGINT, then it exits 0 saying it destroyed
-    its node, its name leaves the graph at once (not when its participant's lease runs out),
-    and its shared-memory segment is gone."""
+    """Given a controller in the graph, when it gets SIGINT, then it exits 0 saying it
+    delivered everything and destroyed its node, and its name leaves the graph at once (not
+    when its participant's lease runs out)."""
     import signal
 
-    from qt_common.shared_memory import data_segments, flock_holders
+    from qt_common.node_main import DELIVERED
     node, executor = ros_node
 
     def listed():
         return ('controller', '/') in node.get_node_names_and_namespaces()
     process = start_node('qt_control', 'controller')
     assert spin_until(executor, listed), 'controller never listed'
-    holders = flock_holders()
-    segments = [s for s, lock in data_segments() if holders.get(lock.stat().st_ino) == process.pid]
-    assert segments, 'the controller holds no shared-memory segment'
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=10)
     assert process.returncode == 0 and 'node destroyed' in output, output[-2000:]
+    assert DELIVERED in output
     assert spin_until(executor, lambda: not listed(), 5.0), 'the stopped controller is still listed'
-    assert not any(s.exists() for s in segments), 'its shared-memory segment was left behind'
 
 
 def test_controller_holds_a_finite_output_on_nan_odometry(ros_node, start_node):

@@ -66,19 +66,48 @@ def test_the_sweep_removes_only_abandoned_shared_memory_segments(tmp_path):
                           for s in ('', '_el'))
 
 
+
 def test_a_node_killed_after_its_messages_were_delivered_is_a_warning(tmp_path):
-    """Given a node killed by the bring-up's stop timeout, then the run is failed for it
-    (a problem) unless its log says every message it published was acknowledged first (the
-    Fast DDS participant-deletion spin): then it is a warning naming the spin."""
-    from qt_bringup.bringup import hung_stop
-    from qt_common.node_main import DELIVERED
+    """Given a node that did not exit 0 when stopped, then the run is failed for it (a
+    problem) unless it was killed, by the bring-up or its own watchdog, after its log said
+    every message it published was acknowledged (Fast DDS's deadlock deleting the
+    participant): then it is a warning naming the deadlock."""
+    import signal
+
+    from qt_bringup.bringup import unclean_stop
+    from qt_common.node_main import DEADLOCKED, DELIVERED
     flying = tmp_path / 'flying.log'
     flying.write_text('[INFO] [1.0] [observer]: started\n')
     destroying = tmp_path / 'destroying.log'
     destroying.write_text(f'[INFO] [1.0] [controller]: started\nstopping: {DELIVERED} '
-                          f'0.051 s after the signal\nCurrent thread 0x1 (most recent call '
-                          f'first):\n  File "rclpy/node.py", line 1965 in destroy_node\n')
-    kind, text = hung_stop('observer', flying, '(none)')
+                          f'0.051 s after the signal\n')
+    kind, text = unclean_stop('observer', None, flying, '(none)')
     assert kind == 'problems' and text.startswith('observer did not stop within 10 s')
-    kind, text = hung_stop('controller', destroying, 'destroy_node')
-    assert kind == 'warnings' and 'Fast DDS 2.14.5' in text and 'nothing was lost' in text
+    kind, text = unclean_stop('observer', 1, flying, '')
+    assert (kind, text) == ('problems', 'observer exited with status 1 when stopped')
+    assert unclean_stop('controller', 1, destroying, '')[0] == 'problems'
+    for status, by in ((None, 'the bring-up after 10 s'), (-signal.SIGKILL, 'its watchdog')):
+        kind, text = unclean_stop('controller', status, destroying, '')
+        assert kind == 'warnings' and f'killed by {by}' in text and DEADLOCKED in text
+
+
+def test_a_node_still_destroying_itself_after_its_deadline_is_killed(tmp_path):
+    """Given a process that does not exit (as one deadlocked in Fast DDS's participant
+    deletion), when end_if_stuck's time is up, then its log says why after what it held and
+    it is killed; a process gone by then is left alone."""
+    from qt_common.node_main import DEADLOCKED, end_if_stuck
+    log = tmp_path / 'node.log'
+    log.write_text('the flight\n')
+    with open(log, 'a') as stream:
+        stuck = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'],
+                                 stderr=stream)
+    gone = subprocess.Popen([sys.executable, '-c', 'pass'])
+    gone.wait()
+    end_if_stuck(gone.pid, after=0.2)
+    end_if_stuck(stuck.pid, after=0.2)
+    try:
+        assert stuck.wait(timeout=10) == -9
+    finally:
+        stuck.kill()
+    assert log.read_text() == ('the flight\nstopping: still destroying the node after 0.2 s '
+                               f'({DEADLOCKED}): killed by its watchdog\n')

@@ -29,7 +29,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from qt_common import qos
 from qt_common.lockstep import LOCKSTEP_BROKEN
-from qt_common.node_main import DELIVERED, DUMP_SIGNAL
+from qt_common.node_main import DEADLOCKED, DELIVERED, DUMP_SIGNAL
 from qt_common.shared_memory import remove_segments
 from qt_msgs.msg import SimEvent, SimStatus
 from qt_bringup.bag_recover import recover
@@ -76,20 +76,24 @@ def parse_overrides(items):
     return overrides
 
 
-def hung_stop(name, log_path, python_stacks):
-    """('problems' or 'warnings', text) for node ``name`` that had to be killed because it did
-    not stop within STOP_TIMEOUT. A warning when its log says every message it published was
-    acknowledged before (``node_main.DELIVERED``): it hung destroying its DDS participant,
-    which Fast DDS 2.14.5 now and then spins in forever, and the run lost nothing."""
+def unclean_stop(name, status, log_path, python_stacks):
+    """('problems' or 'warnings', text) for node ``name`` that did not exit 0 when stopped:
+    ``status`` None when the bring-up killed it after STOP_TIMEOUT. A warning when it was
+    killed (by its own watchdog or the bring-up) after its log said every message it
+    published was acknowledged (``node_main.DELIVERED``): Fast DDS 2.14.5's deadlock deleting
+    the participant (``node_main.end_if_stuck``), and the run lost nothing."""
     with open(log_path, encoding='utf-8', errors='replace') as stream:
         delivered = any(DELIVERED in line for line in stream)
-    where = (f'its native stacks are at the end of {log_path}; its Python stacks:\n'
-             f'{python_stacks}')
-    if delivered:
-        return 'warnings', (f'{name} hung after {DELIVERED} (in its DDS participant\'s '
-                            f'deletion, a Fast DDS 2.14.5 spin): killed after '
-                            f'{STOP_TIMEOUT:g} s; nothing was lost; {where}')
-    return 'problems', f'{name} did not stop within {STOP_TIMEOUT:g} s: killed; {where}'
+    if delivered and status in (None, -signal.SIGKILL):
+        by = 'its watchdog' if status else f'the bring-up after {STOP_TIMEOUT:g} s'
+        return 'warnings', (f'{name} was killed by {by} after {DELIVERED}, in its DDS '
+                            f'participant\'s deletion ({DEADLOCKED}, Fast DDS 2.14.5): '
+                            f'nothing was lost')
+    if status is None:
+        return 'problems', (f'{name} did not stop within {STOP_TIMEOUT:g} s: killed; its '
+                            f'native stacks are at the end of {log_path}; its Python '
+                            f'stacks:\n{python_stacks}')
+    return 'problems', f'{name} exited with status {status} when stopped'
 
 
 class NodeProcess:
@@ -370,11 +374,10 @@ class Run:
             process.interrupt()
         for name, process in nodes.items():
             status = process.stop(STOP_TIMEOUT)
-            if status is None:
-                kind, text = hung_stop(name, process.log_path, process.python_stacks())
+            if status is None or (status != 0 and name not in died_before):
+                kind, text = unclean_stop(name, status, process.log_path,
+                                          process.python_stacks())
                 getattr(self, kind).append(text)
-            elif status != 0 and name not in died_before:
-                self.problems.append(f'{name} exited with status {status} when stopped')
         recorder = self.processes.get('recorder')
         if recorder is not None:
             status = recorder.stop(RECORDER_TIMEOUT)

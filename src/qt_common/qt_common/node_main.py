@@ -2,6 +2,7 @@
 import faulthandler
 import os
 import signal
+import subprocess
 import sys
 import time
 import traceback
@@ -21,9 +22,30 @@ FLUSH_TIMEOUT = 5.0  # [s] wall time a stopping node waits for its messages to b
 
 DUMP_SIGNAL = signal.SIGUSR1  # makes a node write every thread's Python stack to its log
 # A stopping node's log line once every subscriber has what it published: its run lost nothing
-# should it hang after it (Fast DDS 2.14.5 can spin forever deleting the participant: the
-# bring-up's hung_stop, docs/ARCHITECTURE.md).
+# should it be killed after it (end_if_stuck; the bring-up's unclean_stop).
 DELIVERED = 'every published message acknowledged'
+DESTROY_DEADLINE = 3.0  # [s] destroy_node takes about 30 ms: past this it is deadlocked
+DEADLOCKED = 'Fast DDS deadlock deleting the participant'  # the watchdog's log line has it
+
+
+def end_if_stuck(pid, after=DESTROY_DEADLINE):
+    """Start a watchdog process that, should process ``pid`` still live ``after`` s from now,
+    says so in its log and kills it (SIGKILL).
+
+    Fast DDS 2.14.5 (the pinned ``ros-fastrtps``) can deadlock deleting a participant, the
+    last step of ``destroy_node``: ``rmw_fastrtps`` clears its listener with an infinite
+    timeout, which ``DomainParticipant::set_listener`` turns into a deadline in the past, so
+    its condition-variable wait returns at once without ever releasing the listener mutex,
+    and it loops while a discovery callback in progress (a peer stopping at the same moment
+    removed its writers) waits for that mutex to end. Seen in CI and in stress runs, about
+    once in 800 stops; nothing in the process can end it.
+    """
+    script = (f'sleep {after}; [ -d /proc/{pid} ] || exit 0; '
+              f'echo "stopping: still destroying the node after {after:g} s ({DEADLOCKED}): '
+              f'killed by its watchdog" >> /proc/{pid}/fd/2; kill -KILL {pid}')
+    # holding none of the node's descriptors: a reader of its output sees the end at its exit
+    subprocess.Popen(['/bin/sh', '-c', script], stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 class StopRequest:
@@ -115,6 +137,7 @@ def run_node(node_class, args=None):
                 if delivered:  # for the bring-up, should the node hang in destroy_node
                     print(f'stopping: {DELIVERED} {stop.since():.3f} s after the signal',
                           file=sys.stderr, flush=True)
+            end_if_stuck(os.getpid())
             node.destroy_node()
             phases.append(f'node destroyed {stop.since():.3f} s')
         rclpy.try_shutdown()
