@@ -74,20 +74,26 @@ def test_a_node_killed_after_its_messages_were_delivered_is_a_warning(tmp_path):
     participant): then it is a warning naming the deadlock."""
     import signal
 
+    from types import SimpleNamespace
+
     from qt_bringup.bringup import unclean_stop
     from qt_common.node_main import DEADLOCKED, DELIVERED
-    flying = tmp_path / 'flying.log'
-    flying.write_text('[INFO] [1.0] [observer]: started\n')
-    destroying = tmp_path / 'destroying.log'
-    destroying.write_text(f'[INFO] [1.0] [controller]: started\nstopping: {DELIVERED} '
-                          f'0.051 s after the signal\n')
-    kind, text = unclean_stop('observer', None, flying, '(none)')
+
+    def process(name, text):
+        (tmp_path / name).write_text(text)
+        return SimpleNamespace(log_path=tmp_path / name, python_stacks=lambda: '(stacks)',
+                               tail=lambda: '(tail)')
+    flying = process('flying.log', '[INFO] [1.0] [observer]: started\n')
+    destroying = process('destroying.log', f'[INFO] [1.0] [controller]: started\n'
+                                           f'stopping: {DELIVERED} 0.051 s after the signal\n')
+    kind, text = unclean_stop('observer', None, flying)
     assert kind == 'problems' and text.startswith('observer did not stop within 10 s')
-    kind, text = unclean_stop('observer', 1, flying, '')
-    assert (kind, text) == ('problems', 'observer exited with status 1 when stopped')
-    assert unclean_stop('controller', 1, destroying, '')[0] == 'problems'
-    for status, by in ((None, 'the bring-up after 10 s'), (-signal.SIGKILL, 'its watchdog')):
-        kind, text = unclean_stop('controller', status, destroying, '')
+    assert text.endswith('(stacks)')
+    kind, text = unclean_stop('observer', 1, flying)
+    assert (kind, text) == ('problems', 'observer exited with status 1 when stopped\n(tail)')
+    assert unclean_stop('controller', 1, destroying)[0] == 'problems'
+    for status, by in ((None, 'the bring-up after 60 s'), (-signal.SIGKILL, 'its watchdog')):
+        kind, text = unclean_stop('controller', status, destroying, timeout=60.0)
         assert kind == 'warnings' and f'killed by {by}' in text and DEADLOCKED in text
 
 

@@ -76,24 +76,25 @@ def parse_overrides(items):
     return overrides
 
 
-def unclean_stop(name, status, log_path, python_stacks):
+def unclean_stop(name, status, process, timeout=STOP_TIMEOUT):
     """('problems' or 'warnings', text) for node ``name`` that did not exit 0 when stopped:
-    ``status`` None when the bring-up killed it after STOP_TIMEOUT. A warning when it was
+    ``status`` None when the bring-up killed it after ``timeout``. A warning when it was
     killed (by its own watchdog or the bring-up) after its log said every message it
     published was acknowledged (``node_main.DELIVERED``): Fast DDS 2.14.5's deadlock deleting
-    the participant (``node_main.end_if_stuck``), and the run lost nothing."""
-    with open(log_path, encoding='utf-8', errors='replace') as stream:
+    the participant (``node_main.end_if_stuck``), and the run lost nothing. ``process``: its
+    :class:`NodeProcess` (the log, the stacks it wrote)."""
+    with open(process.log_path, encoding='utf-8', errors='replace') as stream:
         delivered = any(DELIVERED in line for line in stream)
     if delivered and status in (None, -signal.SIGKILL):
-        by = 'its watchdog' if status else f'the bring-up after {STOP_TIMEOUT:g} s'
+        by = 'its watchdog' if status else f'the bring-up after {timeout:g} s'
         return 'warnings', (f'{name} was killed by {by} after {DELIVERED}, in its DDS '
                             f'participant\'s deletion ({DEADLOCKED}, Fast DDS 2.14.5): '
                             f'nothing was lost')
     if status is None:
-        return 'problems', (f'{name} did not stop within {STOP_TIMEOUT:g} s: killed; its '
-                            f'native stacks are at the end of {log_path}; its Python '
-                            f'stacks:\n{python_stacks}')
-    return 'problems', f'{name} exited with status {status} when stopped'
+        return 'problems', (f'{name} did not stop within {timeout:g} s: killed; its native '
+                            f'stacks are at the end of {process.log_path}; its Python '
+                            f'stacks:\n{process.python_stacks()}')
+    return 'problems', f'{name} exited with status {status} when stopped\n{process.tail()}'
 
 
 class NodeProcess:
@@ -375,16 +376,14 @@ class Run:
         for name, process in nodes.items():
             status = process.stop(STOP_TIMEOUT)
             if status is None or (status != 0 and name not in died_before):
-                kind, text = unclean_stop(name, status, process.log_path,
-                                          process.python_stacks())
+                kind, text = unclean_stop(name, status, process)
                 getattr(self, kind).append(text)
         recorder = self.processes.get('recorder')
         if recorder is not None:
             status = recorder.stop(RECORDER_TIMEOUT)
-            if status is None:
-                self.problems.append('the recorder did not stop: killed')
-            elif status != 0 and 'recorder' not in self.reported_dead:
-                self.problems.append(f'recorder exited with status {status}\n{recorder.tail()}')
+            if status is None or (status != 0 and 'recorder' not in self.reported_dead):
+                kind, text = unclean_stop('recorder', status, recorder, RECORDER_TIMEOUT)
+                getattr(self, kind).append(text)
             if os.path.isdir(self.bag_dir) and \
                     not os.path.isfile(os.path.join(self.bag_dir, 'metadata.yaml')):
                 count = recover(self.bag_dir)

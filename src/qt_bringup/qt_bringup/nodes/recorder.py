@@ -16,6 +16,7 @@ signal ends the drain at once), closes the bag and exits 0.
 """
 
 import importlib
+import os
 import sys
 import time
 
@@ -30,7 +31,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from qt_bringup.bag_writer import BagWriter
 from qt_bringup.msg_definitions import message_definition, type_hash
-from qt_common.node_main import StopRequest
+from qt_common.node_main import DELIVERED, StopRequest, end_if_stuck
 
 READER_DEPTH = 5000
 MAX_WAIT_NS = 100_000_000      # bounds how long a signal waits to be seen
@@ -216,7 +217,10 @@ def main(args=None):
     node = rclpy.create_node('recorder', enable_rosout=False, start_parameter_services=False)
     try:
         status = _run(node, stop)
+        if status == 0:  # the bag is closed: for the bring-up, should destroy_node hang
+            print(f'stopping: {DELIVERED}; the bag is closed', file=sys.stderr, flush=True)
     finally:
+        end_if_stuck(os.getpid())
         node.destroy_node()
         rclpy.try_shutdown()
     sys.exit(status)
