@@ -38,7 +38,7 @@ def end_if_stuck(pid, after=DESTROY_DEADLINE):
     its condition-variable wait returns at once without ever releasing the listener mutex,
     and it loops while a discovery callback in progress (a peer stopping at the same moment
     removed its writers) waits for that mutex to end. Seen in CI and in stress runs, about
-    once in 800 stops; nothing in the process can end it.
+    once in 600 stops; nothing in the process can end it.
     """
     script = (f'sleep {after}; [ -d /proc/{pid} ] || exit 0; '
               f'echo "stopping: still destroying the node after {after:g} s ({DEADLOCKED}): '
