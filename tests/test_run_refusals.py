@@ -41,6 +41,10 @@ CASES = {
     'wind': ({'wind': [{'kind': 'gust', 'speed': 3}]}, [], 'missing duration, start'),
     'node_parameter': ({'nodes': dict(NODES, observer={'enabeld': False})}, [],
                        "unknown parameter 'enabeld' (did you mean 'enabled'?)"),
+    'weights': ([], ['--set', 'allocator.thesis_weights=[1.0, 2.0]'],
+                'thesis_weights needs four finite values >= 0'),
+    'graph': ([], ['--set', 'controller.use_supervisor=false'],
+              'controller.use_supervisor is false while the observer supervises'),
 }
 
 

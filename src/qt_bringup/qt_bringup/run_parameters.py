@@ -69,10 +69,30 @@ def _discovery_off():
             os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = previous
 
 
+# (node, parameter) values the graph rule of :func:`check_graph` reads, as the nodes set them
+GRAPH_PARAMETERS = (('observer', 'supervise'), ('allocator', 'use_observer'),
+                    ('controller', 'use_supervisor'))
+
+
+def check_graph(values):
+    """ScenarioError when the nodes' settings ({(node, parameter): value}, as the nodes took
+    them) contradict each other: the allocator follows a supervising observer (in its
+    emergency modes it gives up yaw and assumes the faulty rotor's loss) while the controller
+    ignores the supervisor and still holds a heading and the nominal reference."""
+    if (values.get(('observer', 'supervise')) and values.get(('allocator', 'use_observer'))
+            and values.get(('controller', 'use_supervisor')) is False):
+        raise ScenarioError(
+            'controller.use_supervisor is false while the observer supervises and the '
+            'allocator follows it (allocator.use_observer): in an emergency the allocator '
+            'would give up the yaw the controller still holds; set controller.use_supervisor: '
+            'true, or observer.supervise: false')
+
+
 def check_parameters(parameters):
     """ScenarioError naming the node, the parameter and what it accepts, for the first value
-    a node of the run refuses or parameter it does not declare."""
+    a node of the run refuses or parameter it does not declare; then :func:`check_graph`."""
     from qt_common.params import check_overrides
+    values = {}
     with tempfile.TemporaryDirectory(prefix='qt-check-') as directory, _discovery_off():
         for node, params in parameters.items():
             cls = node_class(node)
@@ -84,6 +104,8 @@ def check_parameters(parameters):
             try:
                 built = cls()
                 check_overrides(built)
+                values.update({(node, name): built.get_parameter(name).value
+                               for owner, name in GRAPH_PARAMETERS if owner == node})
             except Exception as error:  # noqa: BLE001 - ParameterError, or a node's own bug
                 message = str(error) if type(error).__name__ == 'ParameterError' else \
                     f'{node} failed to start: {type(error).__name__}: {error}'
@@ -92,3 +114,4 @@ def check_parameters(parameters):
                 if built is not None:
                     built.destroy_node()
                 rclpy.try_shutdown()
+    check_graph(values)

@@ -39,7 +39,7 @@ nodes:
   plant: {}
   replanner: {}
   controller: {law: linear_feedback}
-  observer: {enabled: true}
+  observer: {enabled: true, supervise: false}
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true

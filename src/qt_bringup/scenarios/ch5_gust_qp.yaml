@@ -25,7 +25,7 @@ wind:
 nodes:
   plant: {}
   reference: {}
-  controller: {law: linear_feedback}
+  controller: {law: linear_feedback, use_supervisor: true}
   observer: {enabled: true}
   allocator: {mode: thesis_qp, use_observer: true}
 success:

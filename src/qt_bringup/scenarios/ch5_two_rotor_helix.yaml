@@ -29,7 +29,7 @@ events:
 nodes:
   plant: {}
   reference: {}
-  controller: {law: linear_feedback}
+  controller: {law: linear_feedback, use_supervisor: true}
   observer: {enabled: true}
   allocator: {mode: thesis_qp, use_observer: true}
 success:

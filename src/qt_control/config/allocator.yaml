@@ -3,6 +3,9 @@
   ros__parameters:
     vehicle: ardrone2
     mode: clip                 # inverse, clip, thesis_qp or wrench_qp (qt_control/allocation.py)
+    thesis_weights: [1.0, 1.0, 1.0, 1.0e-6]  # thesis_qp: Q_i of (5.19) (thrust deviation, roll,
+                               # pitch, yaw; the thesis gives none): yaw is given up first
+    wrench_weights: [1.0, 1.0, 1.0, 1.0e-3]  # wrench_qp: W of the normalized residuals
     hold_steps: 50             # [steps] last good command held after a non-finite effort
     descent_fraction: 0.95     # [1] then every rotor at this fraction of the hover command
     controller_timeout: 10.0   # [s] wall time without control/nominal from a live (hung)

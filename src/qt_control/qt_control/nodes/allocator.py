@@ -31,13 +31,14 @@ from rclpy.node import Node
 from qt_common import qos, wire
 from qt_common.conventions import MOTOR_COUNT
 from qt_common.node_main import main_for
-from qt_common.params import declare, declare_vehicle
+from qt_common.params import ParameterError, declare, declare_vehicle
 from qt_common.lockstep import LOCKSTEP_TIMEOUT, LOSS_CONFIRM, LockstepNode, LockstepSync
 from qt_common.lockstep import LostPublishers
 from qt_common.lockstep import StampedInput, step_period_ns
 from qt_common.conventions import quaternion_from_ros, stamp_to_ns
 from qt_common.state import state_from_odometry
-from qt_control.allocation import MODES, AllocationError, MotorAllocator
+from qt_control.allocation import DEFAULT_THESIS_WEIGHTS, DEFAULT_WRENCH_WEIGHTS, MODES
+from qt_control.allocation import AllocationError, MotorAllocator
 from qt_control.descent import DescentGains, ImuDescent, descent_wrench
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu
@@ -51,6 +52,12 @@ class Allocator(LockstepNode, Node):
         super().__init__('allocator')
         vehicle = declare_vehicle(self)
         self.mode = declare(self, 'mode', 'clip', 'allocation mode', choices=MODES)
+        weights = {name: declare(self, name, list(default), description, '1', 0.0, 1e6)
+                   for name, default, description in (
+                       ('thesis_weights', DEFAULT_THESIS_WEIGHTS,
+                        "thesis_qp: Q_i of (5.19) for thrust deviation, roll, pitch, yaw"),
+                       ('wrench_weights', DEFAULT_WRENCH_WEIGHTS,
+                        'wrench_qp: weights W of the thrust, roll, pitch, yaw residuals'))}
         self.hold_steps = declare(self, 'hold_steps', 50,
                                   'steps the last good command is held after a bad effort',
                                   'steps', 0, 100000)
@@ -83,7 +90,11 @@ class Allocator(LockstepNode, Node):
         self.blind = None        # the ImuDescent while odom is lost
         self.last_imu = None     # [ns] stamp of the last imu taken
         self.vehicle = vehicle
-        self.allocator = MotorAllocator(vehicle)
+        try:
+            self.nominal_allocator = MotorAllocator(vehicle, **weights)
+        except ValueError as error:
+            raise ParameterError(f'allocator: {error}') from None
+        self.allocator = self.nominal_allocator
         self.effectiveness = (1.0,) * MOTOR_COUNT
         inputs = {}
         if self.use_observer:
@@ -149,7 +160,7 @@ class Allocator(LockstepNode, Node):
                 super().input_lost(gone)
         if self.effectiveness != (1.0,) * MOTOR_COUNT:
             self.effectiveness = (1.0,) * MOTOR_COUNT
-            self.allocator = MotorAllocator(self.vehicle)
+            self.allocator = self.nominal_allocator
             self.get_logger().error('observer lost: allocating with every rotor sound')
 
     # -- controller death ------------------------------------------------------------------
