@@ -336,6 +336,8 @@ class Run:
                             wall_time=time.monotonic() - wall_start,
                             strict_realtime=self.strict_realtime)
         summary['ros_domain_id'] = self.domain_id
+        if self.flight_wall_time is not None:  # START to finished: the real-time factor's wall
+            summary['flight_wall_time'] = round(self.flight_wall_time, 3)
         with open(os.path.join(self.out_dir, 'summary.json'), 'w', encoding='utf-8') as stream:
             json.dump(summary, stream, indent=2)
         return summary

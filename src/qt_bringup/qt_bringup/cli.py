@@ -5,6 +5,8 @@
   run SCENARIO [--seed N] [--out DIR] [--realtime | --strict-realtime]
                [--set NODE.PARAM=VALUE ...]
   scenarios             the scenario library: what each flies and the outcome it states
+  sweep SPEC [--out DIR] [--workers N]
+                        fly a scenario over a grid of values (docs/SWEEPS.md); resumable
   bench [NAME]          benchmarks, JSON on stdout
   bag recover BAG       rebuild a bag whose recorder died (index, metadata.yaml)
   report BAG [BAG ...] [--out DIR] [--after T]
@@ -90,6 +92,20 @@ def run_scenario(args):
     return 0 if summary['outcome'] == 'passed' else 1
 
 
+def run_sweep(args):
+    """``qt sweep SPEC``: every run of the spec not yet flown, then the results table."""
+    from qt_bringup.sweep import Sweep, run_sweep as fly_sweep
+    sweep = Sweep(args.spec, ROOT)
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError(f'--workers {args.workers}: give at least 1')
+    sweep.check()
+    out = os.path.abspath(args.out or os.path.join(ROOT, 'bags', 'sweeps', sweep.name))
+    status = fly_sweep(sweep, out, ROOT, args.workers,
+                       log=lambda line: print(line, file=sys.stderr, flush=True))
+    print(os.path.join(out, 'results.csv'))
+    return status
+
+
 def run_bag(args):
     """``qt bag recover BAG``: rebuild a bag whose recorder did not close it."""
     from qt_bringup.bag_recover import recover
@@ -141,6 +157,12 @@ def main(argv=None):
     run.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
                      help='override a node parameter (repeatable)')
     sub.add_parser('scenarios', help='list the scenario library')
+    sweep = sub.add_parser('sweep', help='fly a scenario over a grid of values (resumable)')
+    sweep.add_argument('spec', help='a sweep spec file, or a name in the sweep library')
+    sweep.add_argument('--out', help='sweep directory (default bags/sweeps/<spec name>; the '
+                                     'same directory resumes)')
+    sweep.add_argument('--workers', type=int, help="runs at once (default: the spec's, else "
+                                                   'one per CPU)')
     bench = sub.add_parser('bench', help='run benchmarks, print JSON')
     bench.add_argument('name', nargs='?', help='one benchmark (default: all)')
     report = sub.add_parser('report', help='markdown report with indices and plots of runs')
@@ -176,6 +198,8 @@ def main(argv=None):
             return run_scenario(args)
         if args.command == 'run':
             return run_scenario(args)
+        if args.command == 'sweep':
+            return run_sweep(args)
         if args.command == 'bench':
             from qt_bringup.benchmarks import run_benchmarks
             return run_benchmarks(args.name)

@@ -1,0 +1,447 @@
+"""Sweeps: one scenario flown over a grid (or a seeded sample of it) of field and parameter values.
+
+A sweep spec is a YAML mapping (docs/SWEEPS.md; the library is ``share/qt_bringup/sweeps``)::
+
+    scenario: ch5_loe40_hover          # a library name or a path
+    axes:                              # every combination is a run
+      events[0].value: [0.2, 0.4, 0.6] # a scenario field: name, .name and [index] steps
+      allocator.mode: [clip, thesis_qp]   # NODE.PARAM: a --set override
+      seed: range(1, 4)                # a list, or range(start, stop[, step]) of integers
+    set: {observer.enabled: true}      # fixed --set overrides (optional)
+    sample: {count: 4, seed: 1}        # a seeded random sample of the grid (optional)
+    workers: 2                         # runs at once (optional; --workers wins)
+    metrics_after: 4.5                 # [s] the indices count from here (optional, 0)
+
+Every run is a ``qt run`` of its own (its own process group and ROS domain) writing its usual
+run directory under ``<sweep dir>/runs/<key>/run``. The key hashes the run's scenario, its
+overrides and the source tree (``src/``), so a sweep started again skips every run already
+flown by the same code and redoes the rest. ``results.csv`` (and ``results.parquet`` when
+pyarrow is installed) has a row per run of the grid that has flown: its axis values, outcome,
+criteria, indices, crash, modes, wall time, real-time factor, host and worker process; a run
+that fails or dies is a row with its error. Ctrl-C stops the sweep: runs in flight are
+interrupted (and flown again next time), finished ones are kept.
+"""
+import csv
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+import copy
+import hashlib
+import itertools
+import json
+import math
+import os
+import random
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import yaml
+from ament_index_python.packages import get_package_share_directory
+
+from qt_bringup.scenario import FIELDS, NODES, ScenarioError, load_scenario, scenario_path
+
+SPEC_FIELDS = {'scenario', 'axes', 'set', 'sample', 'workers', 'metrics_after'}
+INDICES = ('iae', 'ise', 'itae', 'itse', 'rmse')
+AXES = ('x', 'y', 'z', 'yaw')
+INPUTS = ('thrust', 'torque_x', 'torque_y', 'torque_z')
+INTERRUPTED = 130  # qt run's exit status when it was interrupted
+_RANGE = re.compile(r'^range\(\s*(-?\d+)\s*,\s*(-?\d+)\s*(?:,\s*(-?\d+)\s*)?\)$')
+_STEP = re.compile(r'\.?([A-Za-z_][A-Za-z_0-9]*)|\[(\d+)\]')
+
+
+def library_dir():
+    return os.path.join(get_package_share_directory('qt_bringup'), 'sweeps')
+
+
+def spec_path(name_or_path):
+    """The file of a sweep spec: a path, or a name in the library."""
+    if os.path.isfile(name_or_path):
+        return name_or_path
+    path = os.path.join(library_dir(), f'{name_or_path}.yaml')
+    if os.path.isfile(path):
+        return path
+    names = sorted(f[:-5] for f in os.listdir(library_dir()) if f.endswith('.yaml'))
+    raise ScenarioError(f'no sweep {name_or_path!r}: not a file, and not in the library '
+                        f'({", ".join(names)})')
+
+
+def axis_values(key, values):
+    """The list of values of axis ``key`` (a list, or 'range(a, b[, step])')."""
+    if isinstance(values, str):
+        match = _RANGE.match(values.strip())
+        if not match:
+            raise ScenarioError(f'axes: {key}: {values!r} is neither a list nor '
+                                f'range(start, stop[, step])')
+        start, stop, step = (int(v) if v is not None else None for v in match.groups())
+        if step == 0:
+            raise ScenarioError(f'axes: {key}: range step 0')
+        values = list(range(start, stop, step or 1))
+    if not isinstance(values, list):
+        raise ScenarioError(f'axes: {key}: expected a list of values or range(...), '
+                            f'got {values!r}')
+    if not values:
+        raise ScenarioError(f'axes: {key}: empty, give at least one value')
+    return values
+
+
+def field_steps(key):
+    """['events', 0, 'value'] for 'events[0].value'; ScenarioError for anything else."""
+    steps, position = [], 0
+    for match in _STEP.finditer(key):
+        if match.start() != position or (position == 0 and match.group(0).startswith('.')):
+            break
+        steps.append(match.group(1) if match.group(1) is not None else int(match.group(2)))
+        position = match.end()
+    if position != len(key) or not steps or not isinstance(steps[0], str):
+        raise ScenarioError(f'axes: {key!r} is not a field path (name, .name and [index] '
+                            f'steps, e.g. events[0].value) nor NODE.PARAM')
+    if steps[0] not in FIELDS:
+        raise ScenarioError(f'axes: {key}: unknown scenario field {steps[0]!r}; fields: '
+                            f'{", ".join(sorted(FIELDS))}; NODE.PARAM for a node of '
+                            f'{", ".join(sorted(NODES))}')
+    return steps
+
+
+def is_parameter(key):
+    """True for NODE.PARAM keys (a --set override), False for scenario fields."""
+    node, dot, param = key.partition('.')
+    return bool(dot) and node in NODES and bool(param) and '.' not in param
+
+
+def with_field(data, key, value):
+    """A copy of the raw scenario ``data`` with field ``key`` set to ``value``."""
+    data = copy.deepcopy(data)
+    steps = field_steps(key)
+    target = data
+    for depth, step in enumerate(steps[:-1]):
+        where = ''.join(f'[{s}]' if isinstance(s, int) else f'.{s}' for s in steps[:depth + 1])
+        try:
+            target = target[step]
+        except (KeyError, IndexError, TypeError):
+            raise ScenarioError(f'axes: {key}: the scenario has no {where.lstrip(".")}') from None
+    last = steps[-1]
+    if isinstance(last, int):
+        if not isinstance(target, list) or last >= len(target):
+            raise ScenarioError(f'axes: {key}: index {last} is past the end of the list')
+    elif not isinstance(target, dict):
+        raise ScenarioError(f'axes: {key}: {".".join(map(str, steps[:-1]))} is not a mapping')
+    target[last] = value
+    return data
+
+
+def source_fingerprint(root):
+    """A hash of every file under ``root``/src: results of other code are flown again."""
+    digest = hashlib.sha256()
+    src = os.path.join(root, 'src')
+    for directory, subdirs, files in os.walk(src):
+        subdirs[:] = sorted(d for d in subdirs if d != '__pycache__')
+        for name in sorted(files):
+            if name.endswith('.pyc'):
+                continue
+            path = os.path.join(directory, name)
+            digest.update(os.path.relpath(path, src).encode())
+            with open(path, 'rb') as stream:
+                digest.update(hashlib.sha256(stream.read()).digest())
+    return digest.hexdigest()
+
+
+class Sweep:
+    """A checked sweep spec and its runs (``runs``: one dict per grid point, in grid order)."""
+
+    def __init__(self, name_or_path, root):
+        path = spec_path(name_or_path)
+        self.name = os.path.splitext(os.path.basename(path))[0]
+        try:
+            with open(path, encoding='utf-8') as stream:
+                spec = yaml.safe_load(stream)
+        except yaml.YAMLError as error:
+            raise ScenarioError(f'{path}: not valid YAML: {error}') from None
+        if not isinstance(spec, dict):
+            raise ScenarioError(f'{path}: a sweep spec is a mapping of fields')
+        unknown = set(spec) - SPEC_FIELDS
+        if unknown:
+            raise ScenarioError(f'{path}: unknown fields {sorted(unknown)}; known: '
+                                f'{sorted(SPEC_FIELDS)}')
+        if 'scenario' not in spec or 'axes' not in spec:
+            raise ScenarioError(f'{path}: needs scenario: and axes:')
+        self.scenario_file = scenario_path(str(spec['scenario']))
+        self.scenario_name = os.path.splitext(os.path.basename(self.scenario_file))[0]
+        with open(self.scenario_file, encoding='utf-8') as stream:
+            self.base = yaml.safe_load(stream)
+        axes = spec['axes']
+        if not isinstance(axes, dict) or not axes:
+            raise ScenarioError(f'{path}: axes: a mapping of at least one axis to its values')
+        self.axes = {str(key): axis_values(str(key), values) for key, values in axes.items()}
+        fixed = spec.get('set') or {}
+        if not isinstance(fixed, dict) or not all(is_parameter(str(k)) for k in fixed):
+            raise ScenarioError(f'{path}: set: a mapping of NODE.PARAM to a value '
+                                f'(nodes: {", ".join(sorted(NODES))})')
+        self.fixed = {str(k): v for k, v in fixed.items()}
+        self.workers = self._positive_int(spec, 'workers', os.cpu_count() or 1, path)
+        after = spec.get('metrics_after', 0.0)
+        if not (isinstance(after, (int, float)) and not isinstance(after, bool)
+                and math.isfinite(after) and after >= 0):
+            raise ScenarioError(f'{path}: metrics_after: a time >= 0 [s], got {after!r}')
+        self.metrics_after = float(after)
+        grid = [dict(zip(self.axes, values))
+                for values in itertools.product(*self.axes.values())]
+        sample = spec.get('sample')
+        if sample is not None:
+            if not isinstance(sample, dict) or set(sample) - {'count', 'seed'}:
+                raise ScenarioError(f'{path}: sample: {{count: N, seed: S}}')
+            count = self._positive_int(sample, 'count', None, path)
+            if count > len(grid):
+                raise ScenarioError(f'{path}: sample: count {count} exceeds the grid\'s '
+                                    f'{len(grid)} runs')
+            chosen = random.Random(sample.get('seed', 0)).sample(range(len(grid)), count)
+            grid = [grid[i] for i in sorted(chosen)]
+        self.fingerprint = source_fingerprint(root)
+        self.runs = [self._run(point) for point in grid]
+
+    @staticmethod
+    def _positive_int(spec, key, default, path):
+        value = spec.get(key, default)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise ScenarioError(f'{path}: {key}: an integer >= 1, got {value!r}')
+        return value
+
+    def _run(self, point):
+        data, overrides = self.base, dict(self.fixed)
+        for key, value in point.items():
+            if is_parameter(key):
+                overrides[key] = value
+            else:
+                data = with_field(data, key, value)
+        sets = [f'{key}={yaml.safe_dump(value, default_flow_style=True).strip()}'
+                .replace('\n...', '') for key, value in sorted(overrides.items())]
+        key = hashlib.sha256(json.dumps(
+            {'scenario': data, 'set': sets, 'source': self.fingerprint},
+            sort_keys=True, default=str).encode()).hexdigest()[:16]
+        return {'point': point, 'scenario': data, 'set': sets, 'key': key}
+
+    def check(self):
+        """Refuse, before any run, every axis value the scenario or a node refuses: each value
+        is checked in a run with only that axis changed (every combination's fields load)."""
+        from qt_bringup.bringup import parse_overrides
+        from qt_bringup.run_parameters import check_parameters, run_parameters
+        first = {key: values[0] for key, values in self.axes.items()}
+        probes = {}
+        for key, values in self.axes.items():
+            for value in values:
+                probe = self._run(dict(first, **{key: value}))
+                probes.setdefault(json.dumps([probe['scenario'], probe['set']], sort_keys=True,
+                                             default=str), (key, value, probe))
+        with tempfile.TemporaryDirectory(prefix='qt-sweep-') as directory:
+            for run in self.runs:
+                self._load(run, directory, None)
+            for key, value, probe in probes.values():
+                scenario = self._load(probe, directory, (key, value))
+                try:
+                    check_parameters(run_parameters(scenario, parse_overrides(probe['set'])))
+                except (ScenarioError, ValueError) as error:
+                    raise ScenarioError(f'axes: {key} = {value!r}: {error}') from None
+
+    def _load(self, run, directory, axis):
+        path = os.path.join(directory, f'{self.scenario_name}.yaml')
+        with open(path, 'w', encoding='utf-8') as stream:
+            yaml.safe_dump(run['scenario'], stream)
+        try:
+            return load_scenario(path)
+        except ScenarioError as error:
+            where = f'{axis[0]} = {axis[1]!r}' if axis else \
+                ', '.join(f'{k} = {v!r}' for k, v in run['point'].items())
+            message = str(error).replace(f'{path}: ', '')
+            raise ScenarioError(f'axes: {where}: {message}') from None
+
+
+def result_row(run, summary, error, returncode, worker, metrics):
+    """The results-table row of one flown run (``summary`` None: it wrote none)."""
+    row = {'run': run['key']}
+    row.update({key: json.dumps(value) if isinstance(value, (list, dict)) else value
+                for key, value in run['point'].items()})
+    row['outcome'] = summary['outcome'] if summary else 'error'
+    summary, metrics = summary or {}, metrics or {}
+    row['error'] = '; '.join(list(summary.get('problems', [])) + ([error] if error else []))[:2000]
+    row['exit_status'] = returncode
+    row['crashed'] = summary.get('crashed')
+    row['modes_entered'] = ' '.join(summary.get('modes_entered', []))
+    for criterion in summary.get('criteria', []):
+        row[f'criterion:{criterion["name"]}'] = criterion['passed']
+    for axis in AXES:
+        values = metrics.get('axes', {}).get(axis, {})
+        for index in INDICES:
+            row[f'{axis}_{index}'] = values.get(index)
+    tv = metrics.get('tv', {})
+    tv = tv.get('total') or tv.get('nominal') or {}
+    for name in INPUTS:
+        row[f'tv_{name}'] = tv.get(name)
+    flight, simulated = summary.get('flight_wall_time'), summary.get('simulated_time')
+    row['wall_time'], row['flight_wall_time'] = summary.get('wall_time'), flight
+    row['rtf'] = round(simulated / flight, 3) if flight and simulated else None
+    row['host'] = socket.gethostname()
+    row['worker'] = worker
+    return row
+
+
+class LocalPool:
+    """Runs ``qt run`` processes, ``workers`` at a time, and interrupts them on request."""
+
+    def __init__(self, workers):
+        self.workers = workers
+        self.live = set()
+        self.lock = threading.Lock()
+        self.stopping = threading.Event()
+
+    def fly(self, command, log_path, cwd, env):
+        """Run ``command`` in a process group of its own; (exit status, worker name)."""
+        if self.stopping.is_set():
+            return None, None
+        with open(log_path, 'w', encoding='utf-8') as log:
+            process = subprocess.Popen(command, cwd=cwd, env=env, stdout=log,
+                                       stderr=subprocess.STDOUT, start_new_session=True)
+            with self.lock:
+                self.live.add(process)
+            try:
+                status = process.wait()
+            finally:
+                with self.lock:
+                    self.live.discard(process)
+        return status, f'{threading.current_thread().name}/pid {process.pid}'
+
+    def interrupt(self):
+        """Stop starting runs; SIGINT to those in flight (they stop their nodes cleanly)."""
+        self.stopping.set()
+        with self.lock:
+            for process in self.live:
+                try:
+                    os.killpg(process.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+
+
+def run_sweep(sweep, out, root, workers=None, log=print):
+    """Fly every run of ``sweep`` not yet done in ``out``; write the results table.
+
+    Returns 0 when every run passed, 1 when some failed, 130 when interrupted."""
+    from qt_bringup.metrics import run_metrics
+    os.makedirs(os.path.join(out, 'runs'), exist_ok=True)
+    with open(os.path.join(out, 'sweep.json'), 'w', encoding='utf-8') as stream:
+        json.dump({'name': sweep.name, 'scenario': sweep.scenario_file, 'axes': sweep.axes,
+                   'set': sweep.fixed, 'source': sweep.fingerprint,
+                   'runs': [{'key': r['key'], 'point': r['point']} for r in sweep.runs]},
+                  stream, indent=1, default=str)
+    rows = {}
+    todo = []
+    for run in sweep.runs:
+        done = os.path.join(out, 'runs', run['key'], 'row.json')
+        if os.path.isfile(done):
+            with open(done, encoding='utf-8') as stream:
+                rows[run['key']] = json.load(stream)
+        else:
+            todo.append(run)
+    log(f'sweep {sweep.name}: {len(sweep.runs)} runs, {len(rows)} already flown, '
+        f'{len(todo)} to fly, {workers or sweep.workers} at a time; results in {out}')
+    env = dict(os.environ)
+    env.pop('ROS_DOMAIN_ID', None)  # each run claims a domain of its own: one shared cross-talks
+    pool = LocalPool(workers or sweep.workers)
+
+    def fly(run):
+        directory = os.path.join(out, 'runs', run['key'])
+        shutil.rmtree(directory, ignore_errors=True)   # an interrupted earlier try
+        os.makedirs(directory)
+        scenario = os.path.join(directory, f'{sweep.scenario_name}.yaml')
+        with open(scenario, 'w', encoding='utf-8') as stream:
+            yaml.safe_dump(run['scenario'], stream)
+        command = [sys.executable, '-m', 'qt_bringup.cli', 'run', scenario,
+                   '--out', os.path.join(directory, 'run')]
+        for item in run['set']:
+            command += ['--set', item]
+        started = time.monotonic()
+        status, worker = pool.fly(command, os.path.join(directory, 'qt-run.log'), root, env)
+        if status is None or status == INTERRUPTED or status < 0:
+            shutil.rmtree(directory, ignore_errors=True)
+            return run, None
+        summary = metrics = error = None
+        try:
+            with open(os.path.join(directory, 'run', 'summary.json'), encoding='utf-8') as s:
+                summary = json.load(s)
+            metrics = run_metrics(os.path.join(directory, 'run', 'bag'), sweep.metrics_after)
+        except (OSError, ValueError, KeyError) as failure:  # no summary, or an unreadable bag
+            with open(os.path.join(directory, 'qt-run.log'), encoding='utf-8',
+                      errors='replace') as stream:
+                tail = stream.read()[-600:].strip()
+            error = f'{type(failure).__name__}: {failure}; qt run said: {tail}'
+        row = result_row(run, summary, error, status, worker, metrics)
+        row['run_wall_time'] = round(time.monotonic() - started, 1)
+        with open(os.path.join(directory, 'row.json'), 'w', encoding='utf-8') as stream:
+            json.dump(row, stream)
+        return run, row
+
+    def terminate(signal_number, frame):
+        raise KeyboardInterrupt
+    previous = signal.signal(signal.SIGTERM, terminate)   # a kill stops it like Ctrl-C
+    interrupted = False
+    try:
+        interrupted = _fly_all(todo, fly, pool, rows, sweep, out, log)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    table = [rows[r['key']] for r in sweep.runs if r['key'] in rows]
+    write_table(out, table)
+    if interrupted:
+        return INTERRUPTED
+    return 0 if all(row['outcome'] == 'passed' for row in table) else 1
+
+
+def _fly_all(todo, fly, pool, rows, sweep, out, log):
+    """Fly ``todo`` on ``pool``, logging and tabling each run as it ends; True if
+    interrupted."""
+    interrupted = False
+    with ThreadPoolExecutor(max_workers=pool.workers, thread_name_prefix='worker') as executor:
+        pending = {executor.submit(fly, run) for run in todo}
+        count = len(rows)
+        while pending:
+            try:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            except KeyboardInterrupt:
+                interrupted = True
+                log('sweep: interrupted; stopping the runs in flight (finished ones are kept)')
+                pool.interrupt()
+                continue
+            for future in finished:
+                run, row = future.result()
+                if row is None:
+                    continue
+                rows[run['key']] = row
+                count += 1
+                where = ', '.join(f'{k}={v}' for k, v in run['point'].items())
+                log(f'[{count}/{len(sweep.runs)}] {where}: {row["outcome"]}'
+                    f'{" (" + row["error"][:120] + ")" if row["error"] else ""}, '
+                    f'{row["run_wall_time"]:.0f} s')
+                write_table(out, [rows[r['key']] for r in sweep.runs if r['key'] in rows])
+    return interrupted
+
+
+def write_table(out, rows):
+    """results.csv (and results.parquet when pyarrow is installed) of ``rows``."""
+    columns = []
+    for row in rows:
+        columns += [key for key in row if key not in columns]
+    path = os.path.join(out, 'results.csv')
+    with open(path + '.tmp', 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.DictWriter(stream, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(path + '.tmp', path)
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        return
+    pyarrow.parquet.write_table(pyarrow.Table.from_pylist(
+        [{c: row.get(c) for c in columns} for row in rows]),
+        os.path.join(out, 'results.parquet'))

@@ -1,0 +1,171 @@
+"""`qt sweep`: a spec is checked before any run, its grid flown as `qt run`s (each on a ROS domain
+of its own), tabled, interrupted cleanly and resumed without flying a finished run again."""
+import csv
+import glob
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from conftest import ROOT
+from qt_bringup.scenario import ScenarioError
+from qt_bringup.sweep import Sweep, axis_values, field_steps, source_fingerprint, with_field
+
+FLOWN_MODES = ['clip', 'thesis_qp', 'wrench_qp']
+QUICK = {'scenario': 'hover', 'axes': {'duration': [1.0], 'seed': [1, 2],
+                                       'allocator.mode': ['clip', 'wrench_qp']}}
+
+
+def spec_file(tmp_path, spec, name='spec'):
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    return str(path)
+
+
+def sweep_command(spec, out, *extra):
+    return [sys.executable, '-m', 'qt_bringup.cli', 'sweep', spec, '--out', str(out), *extra]
+
+
+# ---------------------------------------------------------------------------- the spec
+def test_axis_values_are_lists_or_integer_ranges():
+    assert axis_values('seed', 'range(1, 4)') == [1, 2, 3]
+    assert axis_values('seed', 'range(0, 10, 5)') == [0, 5]
+    assert axis_values('allocator.mode', ['clip']) == ['clip']
+    for bad, words in (([], 'empty'), ('range(1)', 'neither a list'), (3, 'expected a list'),
+                       ('range(1, 3, 0)', 'step 0')):
+        with pytest.raises(ScenarioError, match=words):
+            axis_values('seed', bad)
+
+
+def test_field_paths_name_fields_and_list_items():
+    assert field_steps('events[0].value') == ['events', 0, 'value']
+    assert field_steps('initial_state.yaw') == ['initial_state', 'yaw']
+    for bad, words in (('event[0].value', 'unknown scenario field'), ('[0]', 'not a field path'),
+                       ('events[x]', 'not a field path'), ('events..value', 'not a field path')):
+        with pytest.raises(ScenarioError, match=words):
+            field_steps(bad)
+    data = {'events': [{'t': 1.0, 'value': 0.2}], 'seed': 1}
+    changed = with_field(data, 'events[0].value', 0.6)
+    assert changed['events'][0]['value'] == 0.6 and data['events'][0]['value'] == 0.2
+    with pytest.raises(ScenarioError, match='index 1 is past the end'):
+        with_field(data, 'events[1]', {})
+    with pytest.raises(ScenarioError, match='has no wind'):
+        with_field(data, 'wind[0].speed', 3.0)
+
+
+def test_the_grid_is_every_combination_in_order_or_a_seeded_sample(tmp_path):
+    sweep = Sweep(spec_file(tmp_path, QUICK), ROOT)
+    points = [run['point'] for run in sweep.runs]
+    assert points == [{'duration': 1.0, 'seed': s, 'allocator.mode': m}
+                      for s in (1, 2) for m in ('clip', 'wrench_qp')]
+    assert sweep.runs[0]['set'] == ['allocator.mode=clip']
+    assert sweep.runs[0]['scenario']['duration'] == 1.0 and sweep.runs[3]['scenario']['seed'] == 2
+    assert len({run['key'] for run in sweep.runs}) == 4
+    assert [r['key'] for r in Sweep(spec_file(tmp_path, QUICK), ROOT).runs] == \
+        [r['key'] for r in sweep.runs]  # the same spec and code: the same runs (resume)
+    sampled = dict(QUICK, sample={'count': 2, 'seed': 3})
+    first, again = (Sweep(spec_file(tmp_path, sampled), ROOT).runs for _ in range(2))
+    assert len(first) == 2 and [r['key'] for r in first] == [r['key'] for r in again]
+    assert {r['key'] for r in first} <= {r['key'] for r in sweep.runs}
+    with pytest.raises(ScenarioError, match='exceeds the grid'):
+        Sweep(spec_file(tmp_path, dict(QUICK, sample={'count': 5})), ROOT)
+    with pytest.raises(ScenarioError, match=r"unknown fields \['axez'\]"):
+        Sweep(spec_file(tmp_path, {'scenario': 'hover', 'axez': {}}), ROOT)
+
+
+def test_the_source_fingerprint_follows_every_file(tmp_path):
+    (tmp_path / 'src').mkdir()
+    (tmp_path / 'src' / 'a.py').write_text('x = 1\n')
+    before = source_fingerprint(str(tmp_path))
+    (tmp_path / 'src' / 'a.py').write_text('x = 2\n')
+    assert source_fingerprint(str(tmp_path)) != before
+
+
+@pytest.mark.parametrize('axes, words', [
+    ({'events[0].value': [0.2, 1.4]}, 'axes: events[0].value = 1.4: plant: '),
+    ({'allocator.moed': ['clip']}, "axes: allocator.moed = 'clip': allocator: unknown parameter"),
+])
+def test_a_value_the_scenario_or_a_node_refuses_stops_the_sweep_before_any_run(tmp_path, axes,
+                                                                                  words):
+    """Given an axis value the plant or a node refuses, `qt sweep` exits 2 with one line naming
+    the axis and the value, and writes nothing."""
+    spec = spec_file(tmp_path, {'scenario': 'ch5_loe40_hover', 'axes': axes})
+    result = subprocess.run(sweep_command(spec, tmp_path / 'out'), cwd=ROOT, capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'qt sweep: {words}'), result.stderr
+    assert not (tmp_path / 'out').exists()
+
+
+# ---------------------------------------------------------------------------- flown
+@pytest.fixture(scope='module')
+def flown(tmp_path_factory):
+    """A 3-run sweep (a field and a parameter axis) flown one at a time, interrupted (SIGINT,
+    as Ctrl-C) once its first run is done, resumed two at a time, then started a third time."""
+    directory = tmp_path_factory.mktemp('sweep')
+    spec = spec_file(directory, dict(QUICK, axes=dict(QUICK['axes'], seed=[1],
+                                                      **{'allocator.mode': FLOWN_MODES})), 'quick')
+    out = directory / 'out'
+    first = subprocess.Popen(sweep_command(spec, out, '--workers', '1'), cwd=ROOT,
+                             stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while not glob.glob(str(out / 'runs' / '*' / 'row.json')) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(2.0)  # the second run is in flight
+    first.send_signal(signal.SIGINT)
+    interrupted = (first.wait(timeout=120), first.stderr.read(), os.listdir(out / 'runs'))
+    resumed = subprocess.run(sweep_command(spec, out, '--workers', '2'), cwd=ROOT,
+                             capture_output=True, text=True, timeout=600)
+    with open(out / 'results.csv', encoding='utf-8') as stream:
+        table = list(csv.DictReader(stream))
+    again = subprocess.run(sweep_command(spec, out), cwd=ROOT, capture_output=True, text=True,
+                           timeout=300)
+    with open(out / 'results.csv', encoding='utf-8') as stream:
+        table_again = list(csv.DictReader(stream))
+    return {'out': out, 'interrupted': interrupted, 'resumed': resumed, 'table': table,
+            'again': again, 'table_again': table_again, 'spec': spec}
+
+
+def test_an_interrupted_sweep_keeps_its_finished_runs_only(flown):
+    status, stderr, runs = flown['interrupted']
+    assert status == 130, stderr
+    assert 'interrupted' in stderr and '[1/3]' in stderr and '[2/3]' not in stderr, stderr
+    assert len(runs) == 1  # the run in flight was stopped and its directory removed
+    assert os.path.isfile(flown['out'] / 'runs' / runs[0] / 'row.json')
+
+
+def test_a_resumed_sweep_flies_only_what_is_missing(flown):
+    resumed, again = flown['resumed'], flown['again']
+    assert resumed.returncode == 1, resumed.stderr  # 1 s of hover misses its set-point: failed
+    assert '3 runs, 1 already flown, 2 to fly, 2 at a time' in resumed.stderr, resumed.stderr
+    assert '3 runs, 3 already flown, 0 to fly' in again.stderr, again.stderr
+    assert flown['table_again'] == flown['table']
+
+
+def test_the_table_has_a_row_per_run_with_what_its_run_recorded(flown):
+    """Each row: the axes' values in grid order, the outcome and criteria of the run's own
+    summary.json, the indices, wall time, RTF, host and worker."""
+    table, sweep = flown['table'], Sweep(flown['spec'], ROOT)
+    assert [(r['duration'], r['seed'], r['allocator.mode']) for r in table] == \
+        [('1.0', '1', mode) for mode in FLOWN_MODES]
+    for row, run in zip(table, sweep.runs):
+        assert row['run'] == run['key']
+        directory = flown['out'] / 'runs' / run['key'] / 'run'
+        summary = json.loads((directory / 'summary.json').read_text())
+        assert summary['seed'] == int(row['seed']) and summary['duration'] == 1.0
+        assert row['outcome'] == summary['outcome'] and row['crashed'] == 'False'
+        assert float(row['rtf']) == round(1.0 / summary['flight_wall_time'], 3)
+        for criterion in summary['criteria']:
+            assert row[f'criterion:{criterion["name"]}'] == str(criterion['passed'])
+        params = yaml.safe_load((directory / 'params' / 'allocator.yaml').read_text())
+        assert params['allocator']['ros__parameters']['mode'] == row['allocator.mode']
+        for column in ('z_iae', 'z_ise', 'z_itae', 'z_itse', 'z_rmse', 'tv_thrust', 'rtf',
+                       'wall_time', 'flight_wall_time', 'run_wall_time'):
+            assert float(row[column]) > 0, (column, row)
+        assert row['host'] and row['worker'].startswith('worker')
