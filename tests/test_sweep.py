@@ -169,3 +169,20 @@ def test_the_table_has_a_row_per_run_with_what_its_run_recorded(flown):
                        'wall_time', 'flight_wall_time', 'run_wall_time'):
             assert float(row[column]) > 0, (column, row)
         assert row['host'] and row['worker'].startswith('worker')
+
+
+def test_the_sweep_report_compares_the_runs_along_each_axis(flown):
+    """`qt report SWEEP_DIR` writes report.md with the axes, a plot and the first failing value
+    for the axis with several values (the allocation mode), and a row per run."""
+    out = flown['out'] / 'report'
+    result = subprocess.run([sys.executable, '-m', 'qt_bringup.cli', 'report',
+                             str(flown['out']), '--out', str(out)], cwd=ROOT,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    text = (out / 'report.md').read_text()
+    assert '3 of 3 runs flown (3 failed)' in text, text
+    assert '## allocator.mode' in text and '## seed' not in text
+    assert (out / 'axis3.png').stat().st_size > 10000
+    assert '| all runs | clip |' in text  # 1 s of hover misses its set-point: clip fails first
+    runs = [line for line in text.splitlines() if line.startswith('| 1.0 | 1 |')]
+    assert [line.split(' | ')[2] for line in runs] == FLOWN_MODES

@@ -11,6 +11,8 @@
   bag recover BAG       rebuild a bag whose recorder died (index, metadata.yaml)
   report BAG [BAG ...] [--out DIR] [--after T]
                         markdown report (indices table, plots) of recorded runs
+  report SWEEP_DIR [--out DIR]
+                        comparison of a sweep's runs: a plot per axis, first failing values
 """
 import argparse
 import datetime
@@ -125,6 +127,12 @@ def run_bag(args):
 
 def run_report(args):
     from qt_bringup.report import resolve_run, write_report
+    from qt_bringup.sweep_report import is_sweep_dir, write_sweep_report
+    if len(args.bags) == 1 and is_sweep_dir(args.bags[0]):
+        sweep_dir = os.path.abspath(args.bags[0])
+        print(write_sweep_report(sweep_dir, os.path.abspath(
+            args.out or os.path.join(sweep_dir, 'report'))))
+        return 0
     run_dir, _ = resolve_run(args.bags[0])
     out = os.path.abspath(args.out or os.path.join(os.path.dirname(run_dir), 'report'))
     print(write_report(args.bags, out, after=args.after))
@@ -167,7 +175,8 @@ def main(argv=None):
     bench.add_argument('name', nargs='?', help='one benchmark (default: all)')
     report = sub.add_parser('report', help='markdown report with indices and plots of runs')
     report.add_argument('bags', nargs='+', metavar='BAG',
-                        help='a run directory or its bag/ directory (several: overlaid)')
+                        help='a run directory or its bag/ directory (several: overlaid), or '
+                             'one sweep directory')
     report.add_argument('--out', help='report directory (default: report/ next to the first run)')
     report.add_argument('--after', type=float, default=0.0,
                         help='indices count samples from this time on [s] (default 0)')
