@@ -104,32 +104,68 @@ def test_a_value_the_scenario_or_a_node_refuses_stops_the_sweep_before_any_run(t
 
 
 # ---------------------------------------------------------------------------- flown
+def dask_cluster(directory):
+    """A Dask scheduler and two single-thread workers over TCP on localhost, each started with
+    Dask's own command (`qt dask`); (processes, scheduler address)."""
+    address_file = directory / 'scheduler.json'
+    command = [sys.executable, '-m', 'qt_bringup.cli', 'dask']
+    processes = [subprocess.Popen(command + ['scheduler', '--host', '127.0.0.1', '--port', '0',
+                                             '--no-dashboard', '--scheduler-file',
+                                             str(address_file)], cwd=ROOT,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    processes += [subprocess.Popen(command + ['worker', '--scheduler-file', str(address_file),
+                                              '--nthreads', '1', '--name', f'w{n}',
+                                              '--no-dashboard'], cwd=ROOT,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                   for n in (1, 2)]
+    deadline = time.monotonic() + 60
+    while not address_file.exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return processes, json.loads(address_file.read_text())['address']
+
+
 @pytest.fixture(scope='module')
 def flown(tmp_path_factory):
-    """A 3-run sweep (a field and a parameter axis) flown one at a time, interrupted (SIGINT,
-    as Ctrl-C) once its first run is done, resumed two at a time, then started a third time."""
+    """A 3-run sweep (a field and a parameter axis) flown locally one at a time, interrupted
+    (SIGINT, as Ctrl-C) once its first run is done; resumed on a Dask cluster of two workers;
+    started a third time; and its second run flown alone by the local engine elsewhere."""
     directory = tmp_path_factory.mktemp('sweep')
     spec = spec_file(directory, dict(QUICK, axes=dict(QUICK['axes'], seed=[1],
                                                       **{'allocator.mode': FLOWN_MODES})), 'quick')
     out = directory / 'out'
     first = subprocess.Popen(sweep_command(spec, out, '--workers', '1'), cwd=ROOT,
                              stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 300
-    while not glob.glob(str(out / 'runs' / '*' / 'row.json')) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    time.sleep(2.0)  # the second run is in flight
-    first.send_signal(signal.SIGINT)
-    interrupted = (first.wait(timeout=120), first.stderr.read(), os.listdir(out / 'runs'))
-    resumed = subprocess.run(sweep_command(spec, out, '--workers', '2'), cwd=ROOT,
-                             capture_output=True, text=True, timeout=600)
+    cluster, address = dask_cluster(directory)
+    try:
+        deadline = time.monotonic() + 300
+        while not glob.glob(str(out / 'runs' / '*' / 'row.json')) and \
+                time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(2.0)  # the second run is in flight
+        first.send_signal(signal.SIGINT)
+        interrupted = (first.wait(timeout=120), first.stderr.read(), os.listdir(out / 'runs'))
+        resumed = subprocess.run(sweep_command(spec, out, '--engine', 'dask', '--scheduler',
+                                               address), cwd=ROOT, capture_output=True,
+                                 text=True, timeout=600)
+    finally:
+        for process in cluster:
+            process.terminate()
+        for process in cluster:
+            process.wait(timeout=60)
     with open(out / 'results.csv', encoding='utf-8') as stream:
         table = list(csv.DictReader(stream))
     again = subprocess.run(sweep_command(spec, out), cwd=ROOT, capture_output=True, text=True,
                            timeout=300)
     with open(out / 'results.csv', encoding='utf-8') as stream:
         table_again = list(csv.DictReader(stream))
+    alone = spec_file(directory, dict(QUICK, axes=dict(QUICK['axes'], seed=[1], **{
+        'allocator.mode': FLOWN_MODES[1:2]})), 'alone')
+    subprocess.run(sweep_command(alone, directory / 'alone'), cwd=ROOT, capture_output=True,
+                   timeout=300)
+    with open(directory / 'alone' / 'results.csv', encoding='utf-8') as stream:
+        local = list(csv.DictReader(stream))
     return {'out': out, 'interrupted': interrupted, 'resumed': resumed, 'table': table,
-            'again': again, 'table_again': table_again, 'spec': spec}
+            'again': again, 'table_again': table_again, 'spec': spec, 'local': local}
 
 
 def test_an_interrupted_sweep_keeps_its_finished_runs_only(flown):
@@ -140,12 +176,30 @@ def test_an_interrupted_sweep_keeps_its_finished_runs_only(flown):
     assert os.path.isfile(flown['out'] / 'runs' / runs[0] / 'row.json')
 
 
-def test_a_resumed_sweep_flies_only_what_is_missing(flown):
-    resumed, again = flown['resumed'], flown['again']
+def test_a_resumed_sweep_flies_only_what_is_missing_here_on_a_dask_cluster(flown):
+    """The resumed sweep flies the two missing runs on the cluster's two workers (each row
+    names its worker); a third start flies nothing and leaves the table as it was."""
+    resumed, again, table = flown['resumed'], flown['again'], flown['table']
     assert resumed.returncode == 1, resumed.stderr  # 1 s of hover misses its set-point: failed
-    assert '3 runs, 1 already flown, 2 to fly, 2 at a time' in resumed.stderr, resumed.stderr
+    assert '3 runs, 1 already flown, 2 to fly, on the Dask cluster' in resumed.stderr, \
+        resumed.stderr
+    assert table[0]['worker'].startswith('worker')
+    assert {row['worker'].split('/')[0] for row in table[1:]} <= \
+        {'dask worker w1', 'dask worker w2'}, [row['worker'] for row in table]
     assert '3 runs, 3 already flown, 0 to fly' in again.stderr, again.stderr
-    assert flown['table_again'] == flown['table']
+    assert flown['table_again'] == table
+
+
+def test_a_run_flown_by_the_cluster_equals_the_same_run_flown_locally(flown):
+    """The cluster's row of the thesis_qp run and the local engine's row of the same run (the
+    same key) agree in everything but where and how fast it flew."""
+    cluster = next(row for row in flown['table'] if row['allocator.mode'] == FLOWN_MODES[1])
+    (local,) = flown['local']
+    assert local['run'] == cluster['run']
+    where = {'worker', 'host', 'wall_time', 'flight_wall_time', 'rtf', 'run_wall_time'}
+    assert {k: v for k, v in local.items() if k not in where} == \
+        {k: v for k, v in cluster.items() if k not in where}
+    assert local['worker'].startswith('worker') and cluster['worker'].startswith('dask')
 
 
 def test_the_table_has_a_row_per_run_with_what_its_run_recorded(flown):
@@ -168,7 +222,7 @@ def test_the_table_has_a_row_per_run_with_what_its_run_recorded(flown):
         for column in ('z_iae', 'z_ise', 'z_itae', 'z_itse', 'z_rmse', 'tv_thrust', 'rtf',
                        'wall_time', 'flight_wall_time', 'run_wall_time'):
             assert float(row[column]) > 0, (column, row)
-        assert row['host'] and row['worker'].startswith('worker')
+        assert row['host'] and row['worker'].startswith(('worker', 'dask worker'))
 
 
 def test_the_sweep_report_compares_the_runs_along_each_axis(flown):

@@ -5,8 +5,10 @@
   run SCENARIO [--seed N] [--out DIR] [--realtime | --strict-realtime]
                [--set NODE.PARAM=VALUE ...]
   scenarios             the scenario library: what each flies and the outcome it states
-  sweep SPEC [--out DIR] [--workers N]
+  sweep SPEC [--out DIR] [--workers N | --engine dask --scheduler ADDRESS]
                         fly a scenario over a grid of values (docs/SWEEPS.md); resumable
+  dask scheduler|worker ...
+                        Dask's own commands in this environment (a sweep cluster's processes)
   bench [NAME]          benchmarks, JSON on stdout
   bag recover BAG       rebuild a bag whose recorder died (index, metadata.yaml)
   report BAG [BAG ...] [--out DIR] [--after T]
@@ -100,10 +102,17 @@ def run_sweep(args):
     sweep = Sweep(args.spec, ROOT)
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f'--workers {args.workers}: give at least 1')
+    if (args.engine == 'dask') != bool(args.scheduler):
+        raise ScenarioError('--engine dask needs --scheduler ADDRESS (e.g. tcp://host:8786), '
+                            'and --scheduler needs --engine dask')
+    if args.engine == 'dask' and args.workers is not None:
+        raise ScenarioError('--workers is for the local engine; a Dask cluster runs a run per '
+                            'worker thread')
     sweep.check()
     out = os.path.abspath(args.out or os.path.join(ROOT, 'bags', 'sweeps', sweep.name))
     status = fly_sweep(sweep, out, ROOT, args.workers,
-                       log=lambda line: print(line, file=sys.stderr, flush=True))
+                       log=lambda line: print(line, file=sys.stderr, flush=True),
+                       scheduler=args.scheduler)
     print(os.path.join(out, 'results.csv'))
     return status
 
@@ -171,6 +180,11 @@ def main(argv=None):
                                      'same directory resumes)')
     sweep.add_argument('--workers', type=int, help="runs at once (default: the spec's, else "
                                                    'one per CPU)')
+    sweep.add_argument('--engine', choices=('local', 'dask'), default='local',
+                       help='local: a pool on this machine (default); dask: the workers of a '
+                            'Dask cluster')
+    sweep.add_argument('--scheduler', help='the Dask scheduler address, e.g. tcp://host:8786')
+    sub.add_parser('dask', help="Dask's command line (scheduler, worker) in this environment")
     bench = sub.add_parser('bench', help='run benchmarks, print JSON')
     bench.add_argument('name', nargs='?', help='one benchmark (default: all)')
     report = sub.add_parser('report', help='markdown report with indices and plots of runs')
@@ -190,6 +204,8 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ['test']:
         return run_tests(argv[1:])
+    if argv[:1] == ['dask']:  # a sweep cluster's scheduler and workers, with the workspace set up
+        os.execv(sys.executable, [sys.executable, '-m', 'dask'] + argv[1:])
     args = parser.parse_args(argv)
 
     try:

@@ -20,11 +20,16 @@ pyarrow is installed) has a row per run of the grid that has flown: its axis val
 criteria, indices, crash, modes, wall time, real-time factor, host and worker process; a run
 that fails or dies is a row with its error. Ctrl-C stops the sweep: runs in flight are
 interrupted (and flown again next time), finished ones are kept.
+
+Engines: a local pool (:class:`LocalPool`, ``workers`` at a time), or the workers of a Dask
+distributed cluster (``scheduler``): each flies its run with its own project in a temporary
+directory and returns the directory as a .tar.gz (:func:`fly_on_worker`).
 """
 import csv
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 import copy
 import hashlib
+import io
 import itertools
 import json
 import math
@@ -36,6 +41,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tarfile
 import tempfile
 import threading
 import time
@@ -324,19 +330,79 @@ class LocalPool:
                     pass
 
 
-def run_sweep(sweep, out, root, workers=None, log=print):
-    """Fly every run of ``sweep`` not yet done in ``out``; write the results table.
-
-    Returns 0 when every run passed, 1 when some failed, 130 when interrupted."""
+def fly_run(run, scenario_name, metrics_after, directory, root, launch):
+    """Fly ``run`` into ``directory`` (emptied first): the run's scenario file, qt-run.log, the
+    run directory run/ and row.json. ``launch(command, log_path, cwd, env)`` starts and waits
+    for the ``qt run`` process: (exit status or None when stopped before it began, worker
+    name). Returns the row, or None when the run was interrupted (its directory removed)."""
     from qt_bringup.metrics import run_metrics
+    shutil.rmtree(directory, ignore_errors=True)   # an interrupted earlier try
+    os.makedirs(directory)
+    scenario = os.path.join(directory, f'{scenario_name}.yaml')
+    with open(scenario, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump(run['scenario'], stream)
+    command = [sys.executable, '-m', 'qt_bringup.cli', 'run', scenario,
+               '--out', os.path.join(directory, 'run')]
+    for item in run['set']:
+        command += ['--set', item]
+    env = dict(os.environ)
+    env.pop('ROS_DOMAIN_ID', None)  # each run claims a domain of its own: one shared cross-talks
+    started = time.monotonic()
+    status, worker = launch(command, os.path.join(directory, 'qt-run.log'), root, env)
+    if status is None or status == INTERRUPTED or status < 0:
+        shutil.rmtree(directory, ignore_errors=True)
+        return None
+    summary = metrics = error = None
+    try:
+        with open(os.path.join(directory, 'run', 'summary.json'), encoding='utf-8') as stream:
+            summary = json.load(stream)
+        metrics = run_metrics(os.path.join(directory, 'run', 'bag'), metrics_after)
+    except (OSError, ValueError, KeyError) as failure:  # no summary, or an unreadable bag
+        with open(os.path.join(directory, 'qt-run.log'), encoding='utf-8',
+                  errors='replace') as stream:
+            tail = stream.read()[-600:].strip()
+        error = f'{type(failure).__name__}: {failure}; qt run said: {tail}'
+    row = result_row(run, summary, error, status, worker, metrics)
+    row['run_wall_time'] = round(time.monotonic() - started, 1)
+    with open(os.path.join(directory, 'row.json'), 'w', encoding='utf-8') as stream:
+        json.dump(row, stream)
+    return row
+
+
+def fly_on_worker(run, scenario_name, metrics_after):
+    """A Dask task: fly ``run`` on this worker (its project: QT_ROOT, else the working
+    directory) in a temporary directory; (row, the run's directory as .tar.gz bytes)."""
+    from distributed import get_worker
+    name = f'dask worker {get_worker().name}'
+
+    def launch(command, log_path, cwd, env):
+        with open(log_path, 'w', encoding='utf-8') as log:
+            status = subprocess.call(command, cwd=cwd, env=env, stdout=log,
+                                     stderr=subprocess.STDOUT, start_new_session=True)
+        return status, f'{name}/pid {os.getpid()}'
+    root = os.environ.get('QT_ROOT') or os.getcwd()
+    with tempfile.TemporaryDirectory(prefix='qt-sweep-') as scratch:
+        directory = os.path.join(scratch, run['key'])
+        row = fly_run(run, scenario_name, metrics_after, directory, root, launch)
+        archive = io.BytesIO()
+        if row is not None:
+            with tarfile.open(fileobj=archive, mode='w:gz') as tar:
+                tar.add(directory, arcname=run['key'])
+        return row, archive.getvalue()
+
+
+def run_sweep(sweep, out, root, workers=None, log=print, scheduler=None):
+    """Fly every run of ``sweep`` not yet done in ``out``, on a local pool of ``workers`` (default
+    the spec's) or, with ``scheduler`` (a Dask scheduler address), on that cluster's workers;
+    write the results table. Returns 0 when every run passed, 1 when some did not, 130 when
+    interrupted."""
     os.makedirs(os.path.join(out, 'runs'), exist_ok=True)
     with open(os.path.join(out, 'sweep.json'), 'w', encoding='utf-8') as stream:
         json.dump({'name': sweep.name, 'scenario': sweep.scenario_file, 'axes': sweep.axes,
                    'set': sweep.fixed, 'source': sweep.fingerprint,
                    'runs': [{'key': r['key'], 'point': r['point']} for r in sweep.runs]},
                   stream, indent=1, default=str)
-    rows = {}
-    todo = []
+    rows, todo = {}, []
     for run in sweep.runs:
         done = os.path.join(out, 'runs', run['key'], 'row.json')
         if os.path.isfile(done):
@@ -344,50 +410,28 @@ def run_sweep(sweep, out, root, workers=None, log=print):
                 rows[run['key']] = json.load(stream)
         else:
             todo.append(run)
+    where = f'on the Dask cluster at {scheduler}' if scheduler else \
+        f'{workers or sweep.workers} at a time'
     log(f'sweep {sweep.name}: {len(sweep.runs)} runs, {len(rows)} already flown, '
-        f'{len(todo)} to fly, {workers or sweep.workers} at a time; results in {out}')
-    env = dict(os.environ)
-    env.pop('ROS_DOMAIN_ID', None)  # each run claims a domain of its own: one shared cross-talks
-    pool = LocalPool(workers or sweep.workers)
+        f'{len(todo)} to fly, {where}; results in {out}')
 
-    def fly(run):
-        directory = os.path.join(out, 'runs', run['key'])
-        shutil.rmtree(directory, ignore_errors=True)   # an interrupted earlier try
-        os.makedirs(directory)
-        scenario = os.path.join(directory, f'{sweep.scenario_name}.yaml')
-        with open(scenario, 'w', encoding='utf-8') as stream:
-            yaml.safe_dump(run['scenario'], stream)
-        command = [sys.executable, '-m', 'qt_bringup.cli', 'run', scenario,
-                   '--out', os.path.join(directory, 'run')]
-        for item in run['set']:
-            command += ['--set', item]
-        started = time.monotonic()
-        status, worker = pool.fly(command, os.path.join(directory, 'qt-run.log'), root, env)
-        if status is None or status == INTERRUPTED or status < 0:
-            shutil.rmtree(directory, ignore_errors=True)
-            return run, None
-        summary = metrics = error = None
-        try:
-            with open(os.path.join(directory, 'run', 'summary.json'), encoding='utf-8') as s:
-                summary = json.load(s)
-            metrics = run_metrics(os.path.join(directory, 'run', 'bag'), sweep.metrics_after)
-        except (OSError, ValueError, KeyError) as failure:  # no summary, or an unreadable bag
-            with open(os.path.join(directory, 'qt-run.log'), encoding='utf-8',
-                      errors='replace') as stream:
-                tail = stream.read()[-600:].strip()
-            error = f'{type(failure).__name__}: {failure}; qt run said: {tail}'
-        row = result_row(run, summary, error, status, worker, metrics)
-        row['run_wall_time'] = round(time.monotonic() - started, 1)
-        with open(os.path.join(directory, 'row.json'), 'w', encoding='utf-8') as stream:
-            json.dump(row, stream)
-        return run, row
+    def finished(run, row):
+        rows[run['key']] = row
+        point = ', '.join(f'{k}={v}' for k, v in run['point'].items())
+        log(f'[{len(rows)}/{len(sweep.runs)}] {point}: {row["outcome"]}'
+            f'{" (" + row["error"][:120] + ")" if row["error"] else ""}, '
+            f'{row["run_wall_time"]:.0f} s, {row["worker"]}')
+        write_table(out, [rows[r['key']] for r in sweep.runs if r['key'] in rows])
 
     def terminate(signal_number, frame):
         raise KeyboardInterrupt
     previous = signal.signal(signal.SIGTERM, terminate)   # a kill stops it like Ctrl-C
-    interrupted = False
     try:
-        interrupted = _fly_all(todo, fly, pool, rows, sweep, out, log)
+        if scheduler:
+            interrupted = _fly_on_cluster(todo, sweep, out, scheduler, finished, log)
+        else:
+            interrupted = _fly_locally(todo, sweep, out, root, workers or sweep.workers,
+                                       finished, log)
     finally:
         signal.signal(signal.SIGTERM, previous)
     table = [rows[r['key']] for r in sweep.runs if r['key'] in rows]
@@ -397,33 +441,61 @@ def run_sweep(sweep, out, root, workers=None, log=print):
     return 0 if all(row['outcome'] == 'passed' for row in table) else 1
 
 
-def _fly_all(todo, fly, pool, rows, sweep, out, log):
-    """Fly ``todo`` on ``pool``, logging and tabling each run as it ends; True if
-    interrupted."""
+def _fly_locally(todo, sweep, out, root, workers, finished, log):
+    """``todo`` on a local pool; ``finished(run, row)`` as each ends. True if interrupted."""
+    pool = LocalPool(workers)
+
+    def fly(run):
+        return run, fly_run(run, sweep.scenario_name, sweep.metrics_after,
+                            os.path.join(out, 'runs', run['key']), root, pool.fly)
     interrupted = False
-    with ThreadPoolExecutor(max_workers=pool.workers, thread_name_prefix='worker') as executor:
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix='worker') as executor:
         pending = {executor.submit(fly, run) for run in todo}
-        count = len(rows)
         while pending:
             try:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
             except KeyboardInterrupt:
                 interrupted = True
                 log('sweep: interrupted; stopping the runs in flight (finished ones are kept)')
                 pool.interrupt()
                 continue
-            for future in finished:
+            for future in done:
                 run, row = future.result()
+                if row is not None:
+                    finished(run, row)
+    return interrupted
+
+
+def _fly_on_cluster(todo, sweep, out, scheduler, finished, log):
+    """``todo`` as Dask tasks on the cluster at ``scheduler``; each result's run directory is
+    unpacked under ``out``/runs. True if interrupted (runs still in flight on the workers
+    finish there; their results are dropped and they are flown again next time)."""
+    from distributed import Client, as_completed
+    try:
+        client = Client(scheduler, timeout=30)
+    except (OSError, TimeoutError) as error:
+        raise ScenarioError(f'--scheduler {scheduler}: no Dask scheduler answers there '
+                            f'({error})') from None
+    with client:
+        futures = [client.submit(fly_on_worker, run, sweep.scenario_name, sweep.metrics_after,
+                                 key=f'qt-run-{run["key"]}', pure=False) for run in todo]
+        by_key = {future.key: run for future, run in zip(futures, todo)}
+        try:
+            for future in as_completed(futures):
+                row, archive = future.result()
                 if row is None:
                     continue
-                rows[run['key']] = row
-                count += 1
-                where = ', '.join(f'{k}={v}' for k, v in run['point'].items())
-                log(f'[{count}/{len(sweep.runs)}] {where}: {row["outcome"]}'
-                    f'{" (" + row["error"][:120] + ")" if row["error"] else ""}, '
-                    f'{row["run_wall_time"]:.0f} s')
-                write_table(out, [rows[r['key']] for r in sweep.runs if r['key'] in rows])
-    return interrupted
+                run = by_key[future.key]
+                shutil.rmtree(os.path.join(out, 'runs', run['key']), ignore_errors=True)
+                with tarfile.open(fileobj=io.BytesIO(archive), mode='r:gz') as tar:
+                    tar.extractall(os.path.join(out, 'runs'), filter='data')
+                finished(run, row)
+        except KeyboardInterrupt:
+            log('sweep: interrupted; the runs not started are cancelled (finished ones are '
+                'kept)')
+            client.cancel(futures)
+            return True
+    return False
 
 
 def write_table(out, rows):
