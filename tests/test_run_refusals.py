@@ -1,6 +1,7 @@
 """`qt run` refuses a bad scenario or --set before any process starts: exit 2, one line naming
 the field and what it accepts, nothing written. The checks are the nodes' own, run in the CLI
-(qt_bringup.run_parameters), so the nodes started by `ros2 run` refuse the same."""
+(qt_bringup.run_parameters), so the nodes started by `ros2 run` refuse the same; the one rule
+between nodes (check_graph) only `qt run` can apply."""
 import os
 import subprocess
 import sys

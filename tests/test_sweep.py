@@ -15,6 +15,7 @@ import yaml
 from conftest import ROOT
 from qt_bringup.scenario import ScenarioError
 from qt_bringup.sweep import Sweep, axis_values, field_steps, source_fingerprint, with_field
+from qt_bringup.sweep_report import first_failing, lines_of, position_rmse
 
 FLOWN_MODES = ['clip', 'thesis_qp', 'wrench_qp']
 QUICK = {'scenario': 'hover', 'axes': {'duration': [1.0], 'seed': [1, 2],
@@ -56,6 +57,9 @@ def test_field_paths_name_fields_and_list_items():
         with_field(data, 'events[1]', {})
     with pytest.raises(ScenarioError, match='has no wind'):
         with_field(data, 'wind[0].speed', 3.0)
+    with pytest.raises(ScenarioError, match="has no 'valeu' there"):  # a typo flies nothing
+        with_field(data, 'events[0].valeu', 0.6)
+    assert with_field(data, 'duration', 3.0)['duration'] == 3.0  # a top-level field may be new
 
 
 def test_the_grid_is_every_combination_in_order_or_a_seeded_sample(tmp_path):
@@ -74,16 +78,44 @@ def test_the_grid_is_every_combination_in_order_or_a_seeded_sample(tmp_path):
     assert {r['key'] for r in first} <= {r['key'] for r in sweep.runs}
     with pytest.raises(ScenarioError, match='exceeds the grid'):
         Sweep(spec_file(tmp_path, dict(QUICK, sample={'count': 5})), ROOT)
+    with pytest.raises(ScenarioError, match='are the same run'):
+        Sweep(spec_file(tmp_path, dict(QUICK, axes={'seed': [1, 1]})), ROOT)
     with pytest.raises(ScenarioError, match=r"unknown fields \['axez'\]"):
         Sweep(spec_file(tmp_path, {'scenario': 'hover', 'axez': {}}), ROOT)
 
 
-def test_the_source_fingerprint_follows_every_file(tmp_path):
-    (tmp_path / 'src').mkdir()
+def test_the_source_fingerprint_follows_every_file_but_caches(tmp_path):
+    (tmp_path / 'src' / '__pycache__').mkdir(parents=True)
     (tmp_path / 'src' / 'a.py').write_text('x = 1\n')
-    before = source_fingerprint(str(tmp_path))
+    first = source_fingerprint(str(tmp_path))
+    (tmp_path / 'src' / '__pycache__' / 'a.cpython-311.pyc').write_bytes(b'cache')
+    assert source_fingerprint(str(tmp_path)) == first
     (tmp_path / 'src' / 'a.py').write_text('x = 2\n')
-    assert source_fingerprint(str(tmp_path)) != before
+    second = source_fingerprint(str(tmp_path))
+    (tmp_path / 'src' / 'b.yaml').write_text('')
+    assert len({first, second, source_fingerprint(str(tmp_path))}) == 3
+
+
+def test_the_report_finds_the_first_failing_value_per_line():
+    """Along an axis, each combination of the other axes is a line; its first failing value is
+    the first in the spec's order whose run did not pass."""
+    spec = {'axes': {'loe': [0.2, 0.4, 0.6], 'mode': ['clip', 'thesis_qp']},
+            'runs': [{'key': f'{loe}-{mode}', 'point': {'loe': loe, 'mode': mode}}
+                     for loe in (0.2, 0.4, 0.6) for mode in ('clip', 'thesis_qp')]}
+    outcome = {'0.2-clip': 'passed', '0.4-clip': 'failed', '0.6-clip': 'failed',
+               '0.2-thesis_qp': 'passed', '0.4-thesis_qp': 'passed', '0.6-thesis_qp': 'failed'}
+    rows = {key: {'outcome': value, 'x_rmse': '0.3', 'y_rmse': '0.4', 'z_rmse': '0'}
+            for key, value in outcome.items()}
+    lines = lines_of(spec, rows, 'loe')
+    assert list(lines) == ['mode=clip', 'mode=thesis_qp']
+    assert [first_failing(line) for line in lines.values()] == [0.4, 0.6]
+    assert [first_failing(line) for line in lines_of(spec, rows, 'mode').values()] == \
+        ['none', 'clip', 'clip']
+    del rows['0.4-thesis_qp'], rows['0.6-thesis_qp']
+    assert first_failing(lines_of(spec, rows, 'loe')['mode=thesis_qp']) == 'none'
+    assert first_failing([(0.2, None)]) == 'not flown'
+    assert position_rmse(rows['0.2-clip']) == pytest.approx(0.5)
+    assert position_rmse({'x_rmse': '', 'y_rmse': '0', 'z_rmse': '0'}) is None
 
 
 @pytest.mark.parametrize('axes, words', [
@@ -156,12 +188,14 @@ def flown(tmp_path_factory):
         table = list(csv.DictReader(stream))
     again = subprocess.run(sweep_command(spec, out), cwd=ROOT, capture_output=True, text=True,
                            timeout=300)
+    assert again.returncode == 1, again.stderr
     with open(out / 'results.csv', encoding='utf-8') as stream:
         table_again = list(csv.DictReader(stream))
     alone = spec_file(directory, dict(QUICK, axes=dict(QUICK['axes'], seed=[1], **{
         'allocator.mode': FLOWN_MODES[1:2]})), 'alone')
-    subprocess.run(sweep_command(alone, directory / 'alone'), cwd=ROOT, capture_output=True,
-                   timeout=300)
+    result = subprocess.run(sweep_command(alone, directory / 'alone'), cwd=ROOT,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 1, result.stderr
     with open(directory / 'alone' / 'results.csv', encoding='utf-8') as stream:
         local = list(csv.DictReader(stream))
     return {'out': out, 'interrupted': interrupted, 'resumed': resumed, 'table': table,
@@ -177,15 +211,16 @@ def test_an_interrupted_sweep_keeps_its_finished_runs_only(flown):
 
 
 def test_a_resumed_sweep_flies_only_what_is_missing_here_on_a_dask_cluster(flown):
-    """The resumed sweep flies the two missing runs on the cluster's two workers (each row
-    names its worker); a third start flies nothing and leaves the table as it was."""
+    """The resumed sweep flies the two missing runs on the cluster (each row names its Dask
+    worker); a third start flies nothing and leaves the table as it was."""
     resumed, again, table = flown['resumed'], flown['again'], flown['table']
-    assert resumed.returncode == 1, resumed.stderr  # 1 s of hover misses its set-point: failed
+    assert resumed.returncode == 1, resumed.stderr  # 1 s of hover: max_position_error has no
+    # sample in its window (from 5 s), so every run fails that criterion
     assert '3 runs, 1 already flown, 2 to fly, on the Dask cluster' in resumed.stderr, \
         resumed.stderr
-    assert table[0]['worker'].startswith('worker')
-    assert {row['worker'].split('/')[0] for row in table[1:]} <= \
-        {'dask worker w1', 'dask worker w2'}, [row['worker'] for row in table]
+    assert len(table) == 3 and table[0]['worker'].startswith('worker')
+    assert all(row['worker'].split('/')[0] in ('dask worker w1', 'dask worker w2')
+               for row in table[1:]), [row['worker'] for row in table]
     assert '3 runs, 3 already flown, 0 to fly' in again.stderr, again.stderr
     assert flown['table_again'] == table
 
@@ -214,7 +249,8 @@ def test_the_table_has_a_row_per_run_with_what_its_run_recorded(flown):
         summary = json.loads((directory / 'summary.json').read_text())
         assert summary['seed'] == int(row['seed']) and summary['duration'] == 1.0
         assert row['outcome'] == summary['outcome'] and row['crashed'] == 'False'
-        assert float(row['rtf']) == round(1.0 / summary['flight_wall_time'], 3)
+        assert float(row['rtf']) == round(summary['simulated_time'] /
+                                          summary['flight_wall_time'], 3)
         for criterion in summary['criteria']:
             assert row[f'criterion:{criterion["name"]}'] == str(criterion['passed'])
         params = yaml.safe_load((directory / 'params' / 'allocator.yaml').read_text())
@@ -237,6 +273,6 @@ def test_the_sweep_report_compares_the_runs_along_each_axis(flown):
     assert '3 of 3 runs flown (3 failed)' in text, text
     assert '## allocator.mode' in text and '## seed' not in text
     assert (out / 'axis3.png').stat().st_size > 10000
-    assert '| all runs | clip |' in text  # 1 s of hover misses its set-point: clip fails first
+    assert '| all runs | clip |' in text  # every run fails: the first value is the first
     runs = [line for line in text.splitlines() if line.startswith('| 1.0 | 1 |')]
     assert [line.split(' | ')[2] for line in runs] == FLOWN_MODES

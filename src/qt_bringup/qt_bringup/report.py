@@ -65,7 +65,7 @@ def run_info(run_dir):
     return info
 
 
-def _fmt(value):
+def format_cell(value):
     if value is None:
         return '-'
     if isinstance(value, float):
@@ -75,9 +75,9 @@ def _fmt(value):
     return str(value)
 
 
-def _table(header, rows):
+def markdown_table(header, rows):
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
-    lines += ['| ' + ' | '.join(_fmt(c) for c in row) + ' |' for row in rows]
+    lines += ['| ' + ' | '.join(format_cell(c) for c in row) + ' |' for row in rows]
     return lines
 
 
@@ -237,7 +237,7 @@ def write_report(bags, out_dir, after=0.0):
         for axis in qm.AXES:
             row += [m['axes'].get(axis, {}).get(index) for index in qm.INDICES]
         rows.append(row)
-    lines += _table(header, rows)
+    lines += markdown_table(header, rows)
 
     lines += ['', '## Total variation of the control inputs', '',
               'TV = sum |u_{k+1} - u_k| of thrust u1 [N] and torques u2-u4 [N m]; '
@@ -250,7 +250,7 @@ def write_report(bags, out_dir, after=0.0):
         for source, tv in run['metrics']['tv'].items():
             rows.append([run['label'], info['scenario'], info['law'], info['mode'], source] +
                         [tv[key] for key in qm.INPUTS])
-    lines += _table(header, rows)
+    lines += markdown_table(header, rows)
 
     lines += ['', '## Runs', '']
     for run in runs:

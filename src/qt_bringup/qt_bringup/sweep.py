@@ -55,7 +55,7 @@ SPEC_FIELDS = {'scenario', 'axes', 'set', 'sample', 'workers', 'metrics_after'}
 INDICES = ('iae', 'ise', 'itae', 'itse', 'rmse')
 AXES = ('x', 'y', 'z', 'yaw')
 INPUTS = ('thrust', 'torque_x', 'torque_y', 'torque_z')
-INTERRUPTED = 130  # qt run's exit status when it was interrupted
+INTERRUPTED = 130  # the exit status of an interrupted sweep (and of an interrupted qt run)
 _RANGE = re.compile(r'^range\(\s*(-?\d+)\s*,\s*(-?\d+)\s*(?:,\s*(-?\d+)\s*)?\)$')
 _STEP = re.compile(r'\.?([A-Za-z_][A-Za-z_0-9]*)|\[(\d+)\]')
 
@@ -125,17 +125,22 @@ def with_field(data, key, value):
     steps = field_steps(key)
     target = data
     for depth, step in enumerate(steps[:-1]):
-        where = ''.join(f'[{s}]' if isinstance(s, int) else f'.{s}' for s in steps[:depth + 1])
         try:
             target = target[step]
         except (KeyError, IndexError, TypeError):
-            raise ScenarioError(f'axes: {key}: the scenario has no {where.lstrip(".")}') from None
+            where = ''.join(f'[{s}]' if isinstance(s, int) else f'.{s}'
+                            for s in steps[:depth + 1]).lstrip('.')
+            raise ScenarioError(f'axes: {key}: the scenario has no {where}') from None
     last = steps[-1]
     if isinstance(last, int):
         if not isinstance(target, list) or last >= len(target):
             raise ScenarioError(f'axes: {key}: index {last} is past the end of the list')
     elif not isinstance(target, dict):
-        raise ScenarioError(f'axes: {key}: {".".join(map(str, steps[:-1]))} is not a mapping')
+        raise ScenarioError(f'axes: {key}: {key.rsplit(".", 1)[0]} is not a mapping')
+    elif len(steps) > 1 and steps[0] != 'nodes' and last not in target:
+        # a typo here would fly identical runs; under nodes.<node> the node refuses unknown names
+        raise ScenarioError(f'axes: {key}: the scenario has no {last!r} there (it has '
+                            f'{", ".join(map(str, target)) or "nothing"})')
     target[last] = value
     return data
 
@@ -177,6 +182,7 @@ class Sweep:
             raise ScenarioError(f'{path}: needs scenario: and axes:')
         self.scenario_file = scenario_path(str(spec['scenario']))
         self.scenario_name = os.path.splitext(os.path.basename(self.scenario_file))[0]
+        load_scenario(self.scenario_file)  # the base itself must be a valid scenario
         with open(self.scenario_file, encoding='utf-8') as stream:
             self.base = yaml.safe_load(stream)
         axes = spec['axes']
@@ -208,6 +214,12 @@ class Sweep:
             grid = [grid[i] for i in sorted(chosen)]
         self.fingerprint = source_fingerprint(root)
         self.runs = [self._run(point) for point in grid]
+        seen = {}
+        for run in self.runs:
+            if run['key'] in seen:
+                raise ScenarioError(f'{path}: axes: {seen[run["key"]]} and {run["point"]} are '
+                                    f'the same run (repeated axis values?)')
+            seen[run['key']] = run['point']
 
     @staticmethod
     def _positive_int(spec, key, default, path):
@@ -226,7 +238,8 @@ class Sweep:
         sets = [f'{key}={yaml.safe_dump(value, default_flow_style=True).strip()}'
                 .replace('\n...', '') for key, value in sorted(overrides.items())]
         key = hashlib.sha256(json.dumps(
-            {'scenario': data, 'set': sets, 'source': self.fingerprint},
+            {'scenario': data, 'set': sets, 'source': self.fingerprint,
+             'metrics_after': self.metrics_after},
             sort_keys=True, default=str).encode()).hexdigest()[:16]
         return {'point': point, 'scenario': data, 'set': sets, 'key': key}
 
@@ -253,9 +266,7 @@ class Sweep:
                     raise ScenarioError(f'axes: {key} = {value!r}: {error}') from None
 
     def _load(self, run, directory, axis):
-        path = os.path.join(directory, f'{self.scenario_name}.yaml')
-        with open(path, 'w', encoding='utf-8') as stream:
-            yaml.safe_dump(run['scenario'], stream)
+        path = write_scenario(run, self.scenario_name, directory)
         try:
             return load_scenario(path)
         except ScenarioError as error:
@@ -295,34 +306,36 @@ def result_row(run, summary, error, returncode, worker, metrics):
 
 
 class LocalPool:
-    """Runs ``qt run`` processes, ``workers`` at a time, and interrupts them on request."""
+    """Starts ``qt run`` processes and interrupts them on request (the executor that calls
+    :meth:`fly` bounds how many run at once)."""
 
-    def __init__(self, workers):
-        self.workers = workers
+    def __init__(self):
         self.live = set()
         self.lock = threading.Lock()
         self.stopping = threading.Event()
 
     def fly(self, command, log_path, cwd, env):
-        """Run ``command`` in a process group of its own; (exit status, worker name)."""
-        if self.stopping.is_set():
-            return None, None
+        """Run ``command`` in a process group of its own; (exit status, worker name, stopped):
+        status None when the pool was stopping before it started."""
         with open(log_path, 'w', encoding='utf-8') as log:
-            process = subprocess.Popen(command, cwd=cwd, env=env, stdout=log,
-                                       stderr=subprocess.STDOUT, start_new_session=True)
-            with self.lock:
+            with self.lock:  # not started after interrupt() sent its signals
+                if self.stopping.is_set():
+                    return None, None, True
+                process = subprocess.Popen(command, cwd=cwd, env=env, stdout=log,
+                                           stderr=subprocess.STDOUT, start_new_session=True)
                 self.live.add(process)
             try:
                 status = process.wait()
             finally:
                 with self.lock:
                     self.live.discard(process)
-        return status, f'{threading.current_thread().name}/pid {process.pid}'
+        return status, f'{threading.current_thread().name}/pid {process.pid}', \
+            self.stopping.is_set()
 
     def interrupt(self):
         """Stop starting runs; SIGINT to those in flight (they stop their nodes cleanly)."""
-        self.stopping.set()
         with self.lock:
+            self.stopping.set()
             for process in self.live:
                 try:
                     os.killpg(process.pid, signal.SIGINT)
@@ -330,26 +343,41 @@ class LocalPool:
                     pass
 
 
+def write_scenario(run, scenario_name, directory):
+    """The run's scenario file in ``directory``, named after the base scenario; its path."""
+    path = os.path.join(directory, f'{scenario_name}.yaml')
+    with open(path, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump(run['scenario'], stream)
+    return path
+
+
+def _write_json(path, data):
+    with open(path + '.tmp', 'w', encoding='utf-8') as stream:
+        json.dump(data, stream)
+    os.replace(path + '.tmp', path)
+
+
 def fly_run(run, scenario_name, metrics_after, directory, root, launch):
     """Fly ``run`` into ``directory`` (emptied first): the run's scenario file, qt-run.log, the
-    run directory run/ and row.json. ``launch(command, log_path, cwd, env)`` starts and waits
-    for the ``qt run`` process: (exit status or None when stopped before it began, worker
-    name). Returns the row, or None when the run was interrupted (its directory removed)."""
+    run directory run/ and, when the run wrote a summary, row.json (a run without one, e.g. its
+    graph did not come up, is flown again by the next start). ``launch(command, log_path,
+    cwd, env)`` starts and waits for the ``qt run`` process: (exit status, worker name,
+    stopped: the sweep was interrupted meanwhile). Returns the row, or None for a run the
+    interruption stopped (its directory removed; a run that died otherwise is an error row)."""
     from qt_bringup.metrics import run_metrics
     shutil.rmtree(directory, ignore_errors=True)   # an interrupted earlier try
     os.makedirs(directory)
-    scenario = os.path.join(directory, f'{scenario_name}.yaml')
-    with open(scenario, 'w', encoding='utf-8') as stream:
-        yaml.safe_dump(run['scenario'], stream)
-    command = [sys.executable, '-m', 'qt_bringup.cli', 'run', scenario,
+    command = [sys.executable, '-m', 'qt_bringup.cli', 'run',
+               write_scenario(run, scenario_name, directory),
                '--out', os.path.join(directory, 'run')]
     for item in run['set']:
         command += ['--set', item]
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)  # each run claims a domain of its own: one shared cross-talks
     started = time.monotonic()
-    status, worker = launch(command, os.path.join(directory, 'qt-run.log'), root, env)
-    if status is None or status == INTERRUPTED or status < 0:
+    status, worker, stopped = launch(command, os.path.join(directory, 'qt-run.log'), root, env)
+    wall = round(time.monotonic() - started, 1)
+    if status is None or stopped:  # however it ended, the interruption ended it: fly it again
         shutil.rmtree(directory, ignore_errors=True)
         return None
     summary = metrics = error = None
@@ -357,63 +385,86 @@ def fly_run(run, scenario_name, metrics_after, directory, root, launch):
         with open(os.path.join(directory, 'run', 'summary.json'), encoding='utf-8') as stream:
             summary = json.load(stream)
         metrics = run_metrics(os.path.join(directory, 'run', 'bag'), metrics_after)
-    except (OSError, ValueError, KeyError) as failure:  # no summary, or an unreadable bag
+    except Exception as failure:  # noqa: BLE001 - no summary, an unreadable bag: the row says
         with open(os.path.join(directory, 'qt-run.log'), encoding='utf-8',
                   errors='replace') as stream:
             tail = stream.read()[-600:].strip()
         error = f'{type(failure).__name__}: {failure}; qt run said: {tail}'
     row = result_row(run, summary, error, status, worker, metrics)
-    row['run_wall_time'] = round(time.monotonic() - started, 1)
-    with open(os.path.join(directory, 'row.json'), 'w', encoding='utf-8') as stream:
-        json.dump(row, stream)
+    row['run_wall_time'] = wall
+    if summary is not None:
+        _write_json(os.path.join(directory, 'row.json'), row)
     return row
 
 
-def fly_on_worker(run, scenario_name, metrics_after):
+def fly_on_worker(run, scenario_name, metrics_after, fingerprint):
     """A Dask task: fly ``run`` on this worker (its project: QT_ROOT, else the working
-    directory) in a temporary directory; (row, the run's directory as .tar.gz bytes)."""
+    directory) in a temporary directory; (row, the run's directory as .tar.gz bytes). A worker
+    whose source tree is not the sweep's (``fingerprint``) flies nothing: an error row."""
     from distributed import get_worker
+    root = os.environ.get('QT_ROOT') or os.getcwd()
     name = f'dask worker {get_worker().name}'
+    if source_fingerprint(root) != fingerprint:
+        return _failed_row(run, f'{name} at {socket.gethostname()}:{root} runs other code '
+                                f'than the sweep (its src/ differs)', name), b''
 
     def launch(command, log_path, cwd, env):
         with open(log_path, 'w', encoding='utf-8') as log:
-            status = subprocess.call(command, cwd=cwd, env=env, stdout=log,
-                                     stderr=subprocess.STDOUT, start_new_session=True)
-        return status, f'{name}/pid {os.getpid()}'
-    root = os.environ.get('QT_ROOT') or os.getcwd()
+            process = subprocess.Popen(command, cwd=cwd, env=env, stdout=log,
+                                       stderr=subprocess.STDOUT, start_new_session=True)
+            return process.wait(), f'{name}/pid {process.pid}', False
     with tempfile.TemporaryDirectory(prefix='qt-sweep-') as scratch:
         directory = os.path.join(scratch, run['key'])
         row = fly_run(run, scenario_name, metrics_after, directory, root, launch)
         archive = io.BytesIO()
-        if row is not None:
-            with tarfile.open(fileobj=archive, mode='w:gz') as tar:
-                tar.add(directory, arcname=run['key'])
+        with tarfile.open(fileobj=archive, mode='w:gz') as tar:
+            tar.add(directory, arcname=run['key'])
         return row, archive.getvalue()
+
+
+def unpack_run(archive, key, runs_dir):
+    """Unpack a worker's run directory to ``runs_dir``/``key``, whole or not at all."""
+    staging = os.path.join(runs_dir, f'.{key}.unpacking')
+    shutil.rmtree(staging, ignore_errors=True)
+    with tarfile.open(fileobj=io.BytesIO(archive), mode='r:gz') as tar:
+        members = tar.getmembers()
+        for member in members:
+            if not (member.name == key or member.name.startswith(f'{key}/')) or \
+                    '..' in member.name.split('/') or not (member.isfile() or member.isdir()):
+                raise ValueError(f'run archive of {key}: unexpected member {member.name!r}')
+        tar.extractall(staging, members=members)
+    target = os.path.join(runs_dir, key)
+    shutil.rmtree(target, ignore_errors=True)
+    os.rename(os.path.join(staging, key), target)
+    shutil.rmtree(staging, ignore_errors=True)
 
 
 def run_sweep(sweep, out, root, workers=None, log=print, scheduler=None):
     """Fly every run of ``sweep`` not yet done in ``out``, on a local pool of ``workers`` (default
     the spec's) or, with ``scheduler`` (a Dask scheduler address), on that cluster's workers;
-    write the results table. Returns 0 when every run passed, 1 when some did not, 130 when
-    interrupted."""
+    write the results table. Returns 0 when every run passed, 1 when one did not (or has no
+    row), 130 when interrupted."""
+    client = _dask_client(scheduler) if scheduler else None  # refused before anything is written
     os.makedirs(os.path.join(out, 'runs'), exist_ok=True)
-    with open(os.path.join(out, 'sweep.json'), 'w', encoding='utf-8') as stream:
-        json.dump({'name': sweep.name, 'scenario': sweep.scenario_file, 'axes': sweep.axes,
-                   'set': sweep.fixed, 'source': sweep.fingerprint,
-                   'runs': [{'key': r['key'], 'point': r['point']} for r in sweep.runs]},
-                  stream, indent=1, default=str)
+    _write_json(os.path.join(out, 'sweep.json'), {
+        'name': sweep.name, 'scenario': sweep.scenario_file, 'axes': sweep.axes,
+        'set': sweep.fixed, 'source': sweep.fingerprint, 'metrics_after': sweep.metrics_after,
+        'runs': [{'key': r['key'], 'point': r['point']} for r in sweep.runs]})
     rows, todo = {}, []
     for run in sweep.runs:
-        done = os.path.join(out, 'runs', run['key'], 'row.json')
-        if os.path.isfile(done):
-            with open(done, encoding='utf-8') as stream:
+        try:
+            with open(os.path.join(out, 'runs', run['key'], 'row.json'),
+                      encoding='utf-8') as stream:
                 rows[run['key']] = json.load(stream)
-        else:
+        except (OSError, ValueError):  # not flown, or its row unreadable: fly it
             todo.append(run)
     where = f'on the Dask cluster at {scheduler}' if scheduler else \
         f'{workers or sweep.workers} at a time'
     log(f'sweep {sweep.name}: {len(sweep.runs)} runs, {len(rows)} already flown, '
         f'{len(todo)} to fly, {where}; results in {out}')
+
+    def table():
+        return [rows[r['key']] for r in sweep.runs if r['key'] in rows]
 
     def finished(run, row):
         rows[run['key']] = row
@@ -421,80 +472,98 @@ def run_sweep(sweep, out, root, workers=None, log=print, scheduler=None):
         log(f'[{len(rows)}/{len(sweep.runs)}] {point}: {row["outcome"]}'
             f'{" (" + row["error"][:120] + ")" if row["error"] else ""}, '
             f'{row["run_wall_time"]:.0f} s, {row["worker"]}')
-        write_table(out, [rows[r['key']] for r in sweep.runs if r['key'] in rows])
+        write_table(out, table())
 
     def terminate(signal_number, frame):
         raise KeyboardInterrupt
     previous = signal.signal(signal.SIGTERM, terminate)   # a kill stops it like Ctrl-C
     try:
-        if scheduler:
-            interrupted = _fly_on_cluster(todo, sweep, out, scheduler, finished, log)
+        if client is not None:
+            with client:
+                interrupted = _fly_on_cluster(todo, sweep, out, client, finished, log)
         else:
             interrupted = _fly_locally(todo, sweep, out, root, workers or sweep.workers,
                                        finished, log)
     finally:
         signal.signal(signal.SIGTERM, previous)
-    table = [rows[r['key']] for r in sweep.runs if r['key'] in rows]
-    write_table(out, table)
+    write_table(out, table())
     if interrupted:
         return INTERRUPTED
-    return 0 if all(row['outcome'] == 'passed' for row in table) else 1
+    passed = len(table()) == len(sweep.runs) and all(r['outcome'] == 'passed' for r in table())
+    return 0 if passed else 1
+
+
+def _failed_row(run, error, worker):
+    """The row of a run whose flying raised (not kept: the next start flies it again)."""
+    return dict(result_row(run, None, error, None, worker, None), run_wall_time=0.0)
 
 
 def _fly_locally(todo, sweep, out, root, workers, finished, log):
     """``todo`` on a local pool; ``finished(run, row)`` as each ends. True if interrupted."""
-    pool = LocalPool(workers)
+    pool = LocalPool()
 
     def fly(run):
-        return run, fly_run(run, sweep.scenario_name, sweep.metrics_after,
-                            os.path.join(out, 'runs', run['key']), root, pool.fly)
+        try:
+            return run, fly_run(run, sweep.scenario_name, sweep.metrics_after,
+                                os.path.join(out, 'runs', run['key']), root, pool.fly)
+        except Exception as error:  # noqa: BLE001 - a row with the error, the sweep goes on
+            return run, _failed_row(run, f'{type(error).__name__}: {error}', 'local')
+    executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix='worker')
+    pending = {executor.submit(fly, run) for run in todo}
     interrupted = False
-    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix='worker') as executor:
-        pending = {executor.submit(fly, run) for run in todo}
+    try:
         while pending:
             try:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    run, row = future.result()
+                    if row is not None:
+                        finished(run, row)
             except KeyboardInterrupt:
+                if not interrupted:
+                    log('sweep: interrupted; stopping the runs in flight (finished ones are '
+                        'kept)')
                 interrupted = True
-                log('sweep: interrupted; stopping the runs in flight (finished ones are kept)')
                 pool.interrupt()
-                continue
-            for future in done:
-                run, row = future.result()
-                if row is not None:
-                    finished(run, row)
+    finally:
+        if pending:  # an error escaped: stop what flies, start nothing more
+            pool.interrupt()
+        executor.shutdown(wait=True, cancel_futures=True)
     return interrupted
 
 
-def _fly_on_cluster(todo, sweep, out, scheduler, finished, log):
-    """``todo`` as Dask tasks on the cluster at ``scheduler``; each result's run directory is
-    unpacked under ``out``/runs. True if interrupted (runs still in flight on the workers
-    finish there; their results are dropped and they are flown again next time)."""
-    from distributed import Client, as_completed
+def _dask_client(scheduler):
+    from distributed import Client
     try:
-        client = Client(scheduler, timeout=30)
+        return Client(scheduler, timeout=30)
     except (OSError, TimeoutError) as error:
         raise ScenarioError(f'--scheduler {scheduler}: no Dask scheduler answers there '
                             f'({error})') from None
-    with client:
-        futures = [client.submit(fly_on_worker, run, sweep.scenario_name, sweep.metrics_after,
-                                 key=f'qt-run-{run["key"]}', pure=False) for run in todo]
-        by_key = {future.key: run for future, run in zip(futures, todo)}
-        try:
-            for future in as_completed(futures):
+
+
+def _fly_on_cluster(todo, sweep, out, client, finished, log):
+    """``todo`` as Dask tasks of ``client``'s cluster; each result's run directory is unpacked
+    under ``out``/runs. True if interrupted (runs in flight on the workers finish there, their
+    results are dropped, and the next start flies them)."""
+    from distributed import as_completed
+    futures = {client.submit(fly_on_worker, run, sweep.scenario_name, sweep.metrics_after,
+                             sweep.fingerprint, pure=False): run for run in todo}
+    try:
+        for future in as_completed(list(futures)):
+            run = futures.pop(future)
+            try:
                 row, archive = future.result()
-                if row is None:
-                    continue
-                run = by_key[future.key]
-                shutil.rmtree(os.path.join(out, 'runs', run['key']), ignore_errors=True)
-                with tarfile.open(fileobj=io.BytesIO(archive), mode='r:gz') as tar:
-                    tar.extractall(os.path.join(out, 'runs'), filter='data')
+                if row is not None and archive:
+                    unpack_run(archive, run['key'], os.path.join(out, 'runs'))
+            except Exception as error:  # noqa: BLE001 - a lost worker, a bad archive: a row
+                row = _failed_row(run, f'{type(error).__name__}: {error}', 'dask')
+            future.release()  # the archive is on disk now
+            if row is not None:
                 finished(run, row)
-        except KeyboardInterrupt:
-            log('sweep: interrupted; the runs not started are cancelled (finished ones are '
-                'kept)')
-            client.cancel(futures)
-            return True
+    except KeyboardInterrupt:
+        log('sweep: interrupted; the runs not started are cancelled (finished ones are kept)')
+        client.cancel(list(futures))
+        return True
     return False
 
 

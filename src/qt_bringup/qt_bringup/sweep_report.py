@@ -10,7 +10,7 @@ import json
 import math
 import os
 
-from qt_bringup.report import _fmt, _table
+from qt_bringup.report import markdown_table
 
 
 def is_sweep_dir(path):
@@ -55,11 +55,13 @@ def lines_of(spec, rows, axis):
 
 
 def first_failing(line):
-    """The first axis value whose run did not pass ('-' if all flown runs passed)."""
-    for value, row in line:
-        if row is not None and row['outcome'] != 'passed':
+    """The first axis value whose run did not pass; 'none' if every flown run passed, 'not
+    flown' if none was flown."""
+    flown = [(value, row) for value, row in line if row is not None]
+    for value, row in flown:
+        if row['outcome'] != 'passed':
             return value
-    return '-'
+    return 'none' if flown else 'not flown'
 
 
 def _plot(spec, rows, axis, path):
@@ -107,7 +109,7 @@ def write_sweep_report(sweep_dir, out_dir):
              f'Scenario `{spec["scenario"]}`; {len(flown)} of {len(spec["runs"])} runs flown '
              f'({", ".join(f"{n} {k}" for k, n in sorted(outcomes.items())) or "none"}); '
              f'fixed overrides: {spec["set"] or "none"}; source {spec["source"][:12]}.', '']
-    lines += _table(['axis', 'values'], [[f'`{k}`', ', '.join(map(str, v))]
+    lines += markdown_table(['axis', 'values'], [[f'`{k}`', ', '.join(map(str, v))]
                                          for k, v in spec['axes'].items()])
     for index, axis in enumerate(spec['axes']):
         if len(spec['axes'][axis]) < 2:
@@ -116,7 +118,7 @@ def write_sweep_report(sweep_dir, out_dir):
         _plot(spec, rows, axis, os.path.join(out_dir, name))
         lines += ['', f'## {axis}', '', f'![{axis}]({name})', '',
                   f'First value of `{axis}` (in the spec\'s order) that does not pass:', '']
-        lines += _table(['other axes', f'first failing {axis}'],
+        lines += markdown_table(['other axes', f'first failing {axis}'],
                         [[label, first_failing(line)]
                          for label, line in lines_of(spec, rows, axis).items()])
     header = list(spec['axes']) + ['outcome', 'crashed', 'modes', 'position RMSE [m]',
@@ -125,13 +127,14 @@ def write_sweep_report(sweep_dir, out_dir):
     for run in spec['runs']:
         row = rows.get(run['key'])
         if row is None:
-            table.append([run['point'][a] for a in spec['axes']] + ['not flown'] + [None] * 6)
+            table.append([str(run['point'][a]) for a in spec['axes']] + ['not flown'] +
+                         [None] * 6)
             continue
         table.append([row[a] for a in spec['axes']] +
                      [row['outcome'], row['crashed'], row['modes_entered'] or None,
                       position_rmse(row), _number(row.get('z_iae')), _number(row.get('rtf')),
                       (row['error'] or '')[:80] or None])
-    lines += ['', '## Runs', ''] + _table(header, table)
+    lines += ['', '## Runs', ''] + markdown_table(header, table)
     path = os.path.join(out_dir, 'report.md')
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines) + '\n')
