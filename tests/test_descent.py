@@ -203,3 +203,48 @@ def test_the_descent_on_the_imu_does_not_take_a_vehicle_that_never_sank_for_land
     for _ in range(int(3 * RATE)):
         wrench = descent.update(1.0 / RATE, level, hover_force, (0.0, 0.0, 0.0))
     assert not descent.landed and wrench[0] > 0.0
+
+
+def test_the_descent_on_the_imu_lands_when_the_impact_was_missed():
+    """Given the descent on the IMU whose samples are lost in the last 1.5 cm before the
+    touchdown (as in real time), so that the first one after them, taken at the impact,
+    counts the impact's deceleration over the whole gap and the integrated speed overshoots
+    upward, then it still lands: the ground carries the vehicle (the specific force stays at
+    g while the thrust commanded is far below the weight), and the motors stop."""
+    vehicle = load_vehicle('ardrone2')
+    sim = airborne(vehicle, (0.0, 0.0, 1.0))
+    descent = ImuDescent(vehicle, speed=0.3)
+    allocator = MotorAllocator(vehicle)
+    wrench, gap, landed_at, touchdown = None, 0.0, None, None
+    for k in range(int(10 * RATE)):
+        if touchdown is None and sim.on_ground:
+            touchdown = k / RATE
+        if touchdown is None and sim.position[2] < 0.015 and descent._sank:
+            gap += 1.0 / RATE           # lost samples: the last command is held
+        else:
+            wrench = descent.update(gap + 1.0 / RATE, sim.quaternion, sim.mean_specific_force(),
+                                    sim.angular_velocity)
+            gap = 0.0
+            if descent.landed and landed_at is None:
+                landed_at = k / RATE
+            elif touchdown is not None and k / RATE < touchdown + 0.1:
+                overshoot = descent.vertical_speed
+        command = [min(1.0, max(0.0, c)) for c in allocator.allocate(list(wrench), 'clip').command]
+        sim.start_interval()
+        hold(sim, command)
+    assert touchdown is not None and sim.on_ground and not sim.crashed
+    assert overshoot > 0.1, overshoot  # the speed rule alone never holds after such an impact
+    assert landed_at is not None and landed_at < touchdown + 2.0, (landed_at, touchdown)
+    assert wrench == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_the_ground_rule_does_not_land_a_vehicle_in_steady_descent():
+    """Given IMU samples of a vehicle sinking steadily at the sink speed in the air (specific
+    force g, the thrust of hover), the descent does not take it for landed."""
+    vehicle = load_vehicle('ardrone2')
+    descent = ImuDescent(vehicle, speed=0.3)
+    level = quaternion_from_euler(0.0, 0.0, 0.0)
+    descent.vertical_speed = -0.3       # sinking at the sink speed already
+    for _ in range(int(5 * RATE)):
+        wrench = descent.update(1.0 / RATE, level, (0.0, 0.0, GRAVITY), (0.0, 0.0, 0.0))
+    assert not descent.landed and wrench[0] > 0.9 * vehicle.mass * GRAVITY

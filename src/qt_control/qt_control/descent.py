@@ -110,19 +110,27 @@ class ImuDescent:
     with the IMU's attitude, gravity removed; it drifts with the accelerometer's bias). Landed
     once that speed, after it reached half the sink ``speed`` (the vehicle was descending),
     came back to about zero (the impact stops it) with the rates near zero for ``hold``
-    seconds, after at least ``min_descent`` seconds: the caller then stops the motors. A vehicle
-    that never sank (its commands were not applied, as on an overloaded machine in real time) is
-    not taken for landed.
+    seconds, after at least ``min_descent`` seconds: the caller then stops the motors. Also
+    landed, on the same conditions of time, sinking and rates, when the ground carries the
+    vehicle: the measured specific force stays within ``ground_force`` of g while the thrust
+    commanded is at least ``ground_margin`` [m/s^2 per unit mass] below the weight (in the air
+    that thrust would sink it). This catches a touchdown whose impact the integrated speed
+    missed (IMU samples lost at the impact in real time left it at +0.27 m/s: the motors went
+    on at 65 % of hover on the ground). A vehicle that never sank (its commands were not
+    applied, as on an overloaded machine in real time) is not taken for landed.
     """
 
     def __init__(self, vehicle, speed=0.3, gains=DescentGains(), still_speed=0.1,
-                 still_rate=0.3, hold=0.5, min_descent=1.0):
+                 still_rate=0.3, hold=0.5, min_descent=1.0, ground_force=0.5,
+                 ground_margin=2.5):
         self.vehicle, self.speed, self.gains = vehicle, speed, gains
         self.still_speed, self.still_rate = still_speed, still_rate
         self.hold, self.min_descent = hold, min_descent
+        self.ground_force, self.ground_margin = ground_force, ground_margin
         self.vertical_speed = 0.0   # [m/s] integrated since the descent began (from hover)
         self.landed = False
         self._sank = False          # the speed reached half the sink speed at least once
+        self._thrust = vehicle.mass * GRAVITY  # [N] the thrust of the last command
         self._elapsed = self._still = 0.0
 
     def update(self, dt, quaternion, specific_force, angular_velocity):
@@ -132,7 +140,10 @@ class ImuDescent:
         self.vertical_speed += vertical * dt
         self._elapsed += dt
         self._sank = self._sank or self.vertical_speed < -0.5 * self.speed
-        still = (self._sank and abs(self.vertical_speed) < self.still_speed
+        force = math.sqrt(sum(f * f for f in specific_force))
+        carried = (abs(force - GRAVITY) < self.ground_force and
+                   self._thrust / self.vehicle.mass < GRAVITY - self.ground_margin)
+        still = (self._sank and (abs(self.vertical_speed) < self.still_speed or carried)
                  and max(abs(w) for w in angular_velocity) < self.still_rate)
         self._still = self._still + dt if still else 0.0
         if self._elapsed > self.min_descent and self._still >= self.hold:
@@ -144,6 +155,7 @@ class ImuDescent:
         accel = gains.vertical_gain * (-self.speed - self.vertical_speed)
         thrust = mass * (GRAVITY + accel) / max(gains.min_cos_tilt, math.cos(tilt))
         thrust = min(gains.max_thrust_ratio * mass * GRAVITY, max(0.0, thrust))
+        self._thrust = thrust
         return (thrust, *torques)
 
 
