@@ -6,9 +6,11 @@ import pytest
 
 from qt_bringup.domains import DomainClaim
 
-# Each test run talks on a ROS domain it claims (held until the test process ends), so that
-# it never cross-talks with another test run or a `qt run`; the runs it starts use it too.
-SUITE_DOMAIN = DomainClaim()
+# Each test process talks on a ROS domain it claims (held until it ends), so that it never
+# cross-talks with another test process or a `qt run`; the runs it starts use it too. Always
+# claimed, never taken from ROS_DOMAIN_ID: pytest-xdist's workers inherit the environment of
+# the process that started them, which set it to its own.
+SUITE_DOMAIN = DomainClaim(environ={})
 os.environ['ROS_DOMAIN_ID'] = str(SUITE_DOMAIN.id)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
@@ -166,6 +168,8 @@ def pytest_configure(config):
     config.addinivalue_line('filterwarnings', 'ignore::DeprecationWarning:lark.*')
     config.addinivalue_line('markers', 'opt_in: a long test (soak, many flights), run only with '
                                        '--opt-in: `./qt test --opt-in -m opt_in`')
+    config.addinivalue_line('markers', 'alone: a flight on the wall clock (real time); `./qt test` '
+                                       'runs these after the others, with nothing else running')
 
 
 def pytest_collection_modifyitems(config, items):

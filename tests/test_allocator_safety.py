@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from conftest import ROOT, kill_node_when, spin_until
 from qt_bringup.bag_reader import read_messages, stamps
@@ -20,6 +21,7 @@ DURATION = 9.0      # [s] simulated: 1 m at 0.5 m/s with the flare takes about 2
 CONTROL_RATE = 500.0
 
 
+@pytest.mark.alone  # killed once sim/status passes KILL_AT: a starved probe kills late
 def test_killing_the_controller_in_flight_lands_the_vehicle(tmp_path, ros_node):
     """Given the hover scenario in flight at 1 m, when the controller process is killed at
     4 s, then the allocator answers every state with a controlled descent flagged

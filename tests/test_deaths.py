@@ -20,6 +20,10 @@ DURATION = 6.0   # [s] simulated
 KILL_AT = 3.0    # [s] simulated
 LOE_AT = 4.5     # [s] the fault of ch5_loe40_hover
 OBSERVER_FLIGHT = 6.0  # [s] 1.5 s through the fault
+# After the other tests, with nothing else running: a node is killed once the plant's sim/status
+# passes a time, and the flight goes on meanwhile (a starved probe kills late); the odom row
+# flies on the wall clock.
+pytestmark = pytest.mark.alone
 DROPOUT = """description: hover at 1 m; the position source stops at 4 s for good
 duration: 14.0
 seed: 1

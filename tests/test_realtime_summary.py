@@ -65,6 +65,7 @@ def test_latencies_and_the_share_within_the_period(tmp_path):
     assert realtime_warnings(realtime_figures(received(tmp_path / 'quick'), 500.0, 0)) == []
 
 
+@pytest.mark.alone  # on the wall clock
 def test_a_short_real_time_hover_has_its_figures_in_the_summary(tmp_path):
     """Given `qt run hover --realtime` for 3 s, then its summary has a realtime section over
     the 1500 states with every one answered and the plant's stale-command count, no crash,

@@ -14,10 +14,11 @@ import yaml
 
 from conftest import ROOT
 from qt_bringup.scenario import ScenarioError
-from qt_bringup.sweep import Sweep, axis_values, field_steps, source_fingerprint, with_field
+from qt_bringup.sweep import (Sweep, axis_values, field_steps, source_fingerprint, spec_path,
+                              with_field)
 from qt_bringup.sweep_report import first_failing, lines_of, position_rmse
 
-FLOWN_MODES = ['clip', 'thesis_qp', 'wrench_qp']
+SAMPLED = 12  # runs of the library sweep flown
 QUICK = {'scenario': 'hover', 'axes': {'duration': [1.0], 'seed': [1, 2],
                                        'allocator.mode': ['clip', 'wrench_qp']}}
 
@@ -156,14 +157,25 @@ def dask_cluster(directory):
     return processes, json.loads(address_file.read_text())['address']
 
 
+def library_sample(directory):
+    """The library sweep loe_allocator (LoE x allocation mode x observer), 12 of its 54 runs
+    (a seeded sample), each flying 1 s, its indices from 0.5 s."""
+    with open(spec_path('loe_allocator'), encoding='utf-8') as stream:
+        spec = yaml.safe_load(stream)
+    spec['axes']['duration'] = [1.0]
+    spec['sample'] = {'count': SAMPLED, 'seed': 1}
+    spec['metrics_after'] = 0.5
+    return spec
+
+
 @pytest.fixture(scope='module')
 def flown(tmp_path_factory):
-    """A 3-run sweep (a field and a parameter axis) flown locally one at a time, interrupted
-    (SIGINT, as Ctrl-C) once its first run is done; resumed on a Dask cluster of two workers;
-    started a third time; and its second run flown alone by the local engine elsewhere."""
+    """A 12-run library sweep flown locally one at a time, interrupted (SIGINT, as Ctrl-C) once
+    its first run is done; resumed on a Dask cluster of two workers; started a third time; and
+    its second run flown alone by the local engine elsewhere."""
     directory = tmp_path_factory.mktemp('sweep')
-    spec = spec_file(directory, dict(QUICK, axes=dict(QUICK['axes'], seed=[1],
-                                                      **{'allocator.mode': FLOWN_MODES})), 'quick')
+    sample = library_sample(directory)
+    spec = spec_file(directory, sample, 'loe_sample')
     out = directory / 'out'
     first = subprocess.Popen(sweep_command(spec, out, '--workers', '1'), cwd=ROOT,
                              stderr=subprocess.PIPE, text=True)
@@ -178,7 +190,7 @@ def flown(tmp_path_factory):
         interrupted = (first.wait(timeout=120), first.stderr.read(), os.listdir(out / 'runs'))
         resumed = subprocess.run(sweep_command(spec, out, '--engine', 'dask', '--scheduler',
                                                address), cwd=ROOT, capture_output=True,
-                                 text=True, timeout=600)
+                                 text=True, timeout=900)
     finally:
         for process in cluster:
             process.terminate()
@@ -191,8 +203,9 @@ def flown(tmp_path_factory):
     assert again.returncode == 1, again.stderr
     with open(out / 'results.csv', encoding='utf-8') as stream:
         table_again = list(csv.DictReader(stream))
-    alone = spec_file(directory, dict(QUICK, axes=dict(QUICK['axes'], seed=[1], **{
-        'allocator.mode': FLOWN_MODES[1:2]})), 'alone')
+    second = Sweep(spec, ROOT).runs[1]['point']
+    alone = spec_file(directory, dict(sample, sample=None, axes={
+        axis: [value] for axis, value in second.items()}), 'alone')
     result = subprocess.run(sweep_command(alone, directory / 'alone'), cwd=ROOT,
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 1, result.stderr
@@ -205,30 +218,33 @@ def flown(tmp_path_factory):
 def test_an_interrupted_sweep_keeps_its_finished_runs_only(flown):
     status, stderr, runs = flown['interrupted']
     assert status == 130, stderr
-    assert 'interrupted' in stderr and '[1/3]' in stderr and '[2/3]' not in stderr, stderr
+    assert 'interrupted' in stderr and f'[1/{SAMPLED}]' in stderr, stderr
+    assert f'[2/{SAMPLED}]' not in stderr, stderr
     assert len(runs) == 1  # the run in flight was stopped and its directory removed
     assert os.path.isfile(flown['out'] / 'runs' / runs[0] / 'row.json')
 
 
 def test_a_resumed_sweep_flies_only_what_is_missing_here_on_a_dask_cluster(flown):
-    """The resumed sweep flies the two missing runs on the cluster (each row names its Dask
+    """The resumed sweep flies the eleven missing runs on the cluster (each row names its Dask
     worker); a third start flies nothing and leaves the table as it was."""
     resumed, again, table = flown['resumed'], flown['again'], flown['table']
-    assert resumed.returncode == 1, resumed.stderr  # 1 s of hover: max_position_error has no
-    # sample in its window (from 5 s), so every run fails that criterion
-    assert '3 runs, 1 already flown, 2 to fly, on the Dask cluster' in resumed.stderr, \
-        resumed.stderr
-    assert len(table) == 3 and table[0]['worker'].startswith('worker')
+    assert resumed.returncode == 1, resumed.stderr  # 1 s of flight: the fault at 4.5 s never
+    # comes, so every run fails fault_named
+    assert (f'{SAMPLED} runs, 1 already flown, {SAMPLED - 1} to fly, on the Dask cluster'
+            in resumed.stderr), resumed.stderr
+    assert len(table) == SAMPLED and table[0]['worker'].startswith('worker')
     assert all(row['worker'].split('/')[0] in ('dask worker w1', 'dask worker w2')
                for row in table[1:]), [row['worker'] for row in table]
-    assert '3 runs, 3 already flown, 0 to fly' in again.stderr, again.stderr
+    assert {row['worker'].split('/')[0] for row in table[1:]} == \
+        {'dask worker w1', 'dask worker w2'}  # both workers flew
+    assert f'{SAMPLED} runs, {SAMPLED} already flown, 0 to fly' in again.stderr, again.stderr
     assert flown['table_again'] == table
 
 
 def test_a_run_flown_by_the_cluster_equals_the_same_run_flown_locally(flown):
-    """The cluster's row of the thesis_qp run and the local engine's row of the same run (the
+    """The cluster's row of the second run and the local engine's row of the same run (the
     same key) agree in everything but where and how fast it flew."""
-    cluster = next(row for row in flown['table'] if row['allocator.mode'] == FLOWN_MODES[1])
+    cluster = flown['table'][1]
     (local,) = flown['local']
     assert local['run'] == cluster['run']
     where = {'worker', 'host', 'wall_time', 'flight_wall_time', 'rtf', 'run_wall_time'}
@@ -241,20 +257,26 @@ def test_the_table_has_a_row_per_run_with_what_its_run_recorded(flown):
     """Each row: the axes' values in grid order, the outcome and criteria of the run's own
     summary.json, the indices, wall time, RTF, host and worker."""
     table, sweep = flown['table'], Sweep(flown['spec'], ROOT)
-    assert [(r['duration'], r['seed'], r['allocator.mode']) for r in table] == \
-        [('1.0', '1', mode) for mode in FLOWN_MODES]
+    assert [[row[axis] for axis in sweep.axes] for row in table] == \
+        [[str(run['point'][axis]) for axis in sweep.axes] for run in sweep.runs]
+    assert len({row['allocator.mode'] for row in table}) > 1
     for row, run in zip(table, sweep.runs):
         assert row['run'] == run['key']
         directory = flown['out'] / 'runs' / run['key'] / 'run'
         summary = json.loads((directory / 'summary.json').read_text())
-        assert summary['seed'] == int(row['seed']) and summary['duration'] == 1.0
+        assert summary['seed'] == 1 and summary['duration'] == 1.0
         assert row['outcome'] == summary['outcome'] and row['crashed'] == 'False'
         assert float(row['rtf']) == round(summary['simulated_time'] /
                                           summary['flight_wall_time'], 3)
         for criterion in summary['criteria']:
             assert row[f'criterion:{criterion["name"]}'] == str(criterion['passed'])
-        params = yaml.safe_load((directory / 'params' / 'allocator.yaml').read_text())
-        assert params['allocator']['ros__parameters']['mode'] == row['allocator.mode']
+        for node, name, axis in (('allocator', 'mode', 'allocator.mode'),
+                                 ('observer', 'enabled', 'observer.enabled')):
+            params = yaml.safe_load((directory / 'params' / f'{node}.yaml').read_text())
+            assert str(params[node]['ros__parameters'][name]) == row[axis]
+        flown_scenario = yaml.safe_load((directory.parent / f'{sweep.scenario_name}.yaml')
+                                        .read_text())
+        assert flown_scenario['events'][0]['value'] == float(row['events[0].value'])
         for column in ('z_iae', 'z_ise', 'z_itae', 'z_itse', 'z_rmse', 'tv_thrust', 'rtf',
                        'wall_time', 'flight_wall_time', 'run_wall_time'):
             assert float(row[column]) > 0, (column, row)
@@ -263,16 +285,19 @@ def test_the_table_has_a_row_per_run_with_what_its_run_recorded(flown):
 
 def test_the_sweep_report_compares_the_runs_along_each_axis(flown):
     """`qt report SWEEP_DIR` writes report.md with the axes, a plot and the first failing value
-    for the axis with several values (the allocation mode), and a row per run."""
+    for each axis with several values (not the duration), and a row per run."""
     out = flown['out'] / 'report'
     result = subprocess.run([sys.executable, '-m', 'qt_bringup.cli', 'report',
                              str(flown['out']), '--out', str(out)], cwd=ROOT,
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     text = (out / 'report.md').read_text()
-    assert '3 of 3 runs flown (3 failed)' in text, text
-    assert '## allocator.mode' in text and '## seed' not in text
-    assert (out / 'axis3.png').stat().st_size > 10000
-    assert '| all runs | clip |' in text  # every run fails: the first value is the first
-    runs = [line for line in text.splitlines() if line.startswith('| 1.0 | 1 |')]
-    assert [line.split(' | ')[2] for line in runs] == FLOWN_MODES
+    failed = sum(row['outcome'] == 'failed' for row in flown['table'])
+    assert f'{SAMPLED} of {SAMPLED} runs flown ({failed} failed)' in text, text
+    assert '## allocator.mode' in text and '## duration' not in text
+    assert (out / 'axis2.png').stat().st_size > 10000
+    mode_section = text.split('## allocator.mode')[1].split('\n## ')[0]
+    assert '| events[0].value=' in mode_section and 'observer.enabled=' in mode_section
+    runs = text.split('## Runs')[1].strip().splitlines()[2:]
+    assert [line.split(' | ')[1] for line in runs] == \
+        [row['allocator.mode'] for row in flown['table']]
