@@ -434,3 +434,20 @@ def test_bad_arguments_raise_value_error():
         MotorAllocator(VEHICLE, (1.2, 1.0, 1.0, 1.0))
     with pytest.raises(ValueError, match='rotor_effectiveness'):
         MotorAllocator(VEHICLE, (1.0, 1.0, 1.0))
+
+
+def test_the_solver_is_imported_only_when_a_qp_needs_it():
+    """Importing the allocation (the run's parameter check, a clip allocator) does not import
+    qpsolvers and scipy, 0.4-0.5 s of a process's start; the first solve does."""
+    import subprocess
+    import sys
+    script = ('import sys; from qt_common.vehicle import load_vehicle; '
+              'from qt_control.allocation import MotorAllocator; '
+              'allocator = MotorAllocator(load_vehicle("ardrone2"), shortcut=False, warm_start=False); '
+              'allocator.allocate([20.0, 0.0, 0.0, 0.0], "clip"); '
+              'print("qpsolvers" in sys.modules, "scipy" in sys.modules, end=" "); '
+              'allocator.allocate([30.0, 2.0, 0.0, 0.0], "thesis_qp"); '
+              'print("qpsolvers" in sys.modules, end="")')
+    result = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                            check=True)
+    assert result.stdout == 'False False True', result.stdout

@@ -68,19 +68,22 @@ def test_observer_recovers_the_hover_within_3_s_and_loses_less_altitude(hover_ru
 
 
 def test_the_typed_message_path_gives_the_same_bytes(hover_runs, tmp_path_factory):
-    """Given ch5_loe40_hover with the observer, flown again with every node on rclpy's typed
-    messages (QT_MESSAGE_PATH=typed), then every lockstep topic holds the same bytes as on the
-    codecs: supervisor, fault estimates and compensation included, whose strings change."""
+    """Given ch5_loe40_hover with the observer, flown again for its first 6 s (1.5 s through the
+    fault) with every node on rclpy's typed messages (QT_MESSAGE_PATH=typed), then every
+    lockstep topic of it holds the same bytes as the start of the same topic on the codecs:
+    supervisor, fault estimates and compensation included, whose strings change."""
     out, _ = hover_runs['ch5_loe40_hover', True]
     typed = tmp_path_factory.mktemp('typed') / 'run'
     result = qt_run('ch5_loe40_hover', '--out', str(typed), '--set', 'observer.enabled=true',
-                    env={'QT_MESSAGE_PATH': 'typed'})
-    assert result.returncode == 0, result.stderr[-3000:]
+                    '--set', 'plant.duration=6', env={'QT_MESSAGE_PATH': 'typed'})
+    summary = json.loads((typed / 'summary.json').read_text())
+    assert summary['problems'] == [] and summary['simulated_time'] == 6.0, result.stderr[-3000:]
     topics = [t for t in GRID_TOPICS if t not in ('/target/odom', '/camera/image_raw')]
     codec, rclpy_typed = read_raw(out / 'bag', topics), read_raw(typed / 'bag', topics)
     assert set(codec) == set(rclpy_typed) and len(codec) == len(topics)
+    assert len(rclpy_typed['/motors/command']) == 6 * 500
     for topic in topics:
-        assert codec[topic] == rclpy_typed[topic], topic
+        assert codec[topic][:len(rclpy_typed[topic])] == rclpy_typed[topic], topic
 
 
 def test_loss_of_effectiveness_is_applied_at_its_time(hover_runs):

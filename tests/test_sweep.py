@@ -4,6 +4,7 @@ import csv
 import glob
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -85,6 +86,19 @@ def test_the_grid_is_every_combination_in_order_or_a_seeded_sample(tmp_path):
         Sweep(spec_file(tmp_path, {'scenario': 'hover', 'axez': {}}), ROOT)
 
 
+def test_set_fixes_fields_and_parameters_of_every_run(tmp_path):
+    """`set:` gives every run a scenario field (here the criteria) or a parameter; a field the
+    scenario lacks is refused naming set:."""
+    spec = dict(QUICK, set={'success': {'no_crash': True}, 'controller.law': 'hyperbolic'})
+    sweep = Sweep(spec_file(tmp_path, spec), ROOT)
+    assert all(run['scenario']['success'] == {'no_crash': True} for run in sweep.runs)
+    assert sweep.runs[0]['set'] == ['allocator.mode=clip', 'controller.law=hyperbolic']
+    for bad, words in (({'succes': {}}, "set: succes: unknown scenario field 'succes'"),
+                       ({'events[0].value': 0.2}, 'set: events[0].value: the scenario has no')):
+        with pytest.raises(ScenarioError, match=re.escape(words)):
+            Sweep(spec_file(tmp_path, dict(QUICK, set=bad)), ROOT)
+
+
 def test_the_source_fingerprint_follows_every_file_but_caches(tmp_path):
     (tmp_path / 'src' / '__pycache__').mkdir(parents=True)
     (tmp_path / 'src' / 'a.py').write_text('x = 1\n')
@@ -157,6 +171,11 @@ def dask_cluster(directory):
     return processes, json.loads(address_file.read_text())['address']
 
 
+def failed_status(table):
+    """The exit status of a sweep whose table is ``table``: 1 if a run did not pass."""
+    return int(any(row['outcome'] != 'passed' for row in table))
+
+
 def library_sample(directory):
     """The library sweep loe_allocator (LoE x allocation mode x observer), 12 of its 54 runs
     (a seeded sample), each flying 1 s, its indices from 0.5 s."""
@@ -200,7 +219,7 @@ def flown(tmp_path_factory):
         table = list(csv.DictReader(stream))
     again = subprocess.run(sweep_command(spec, out), cwd=ROOT, capture_output=True, text=True,
                            timeout=300)
-    assert again.returncode == 1, again.stderr
+    assert again.returncode == failed_status(table), again.stderr
     with open(out / 'results.csv', encoding='utf-8') as stream:
         table_again = list(csv.DictReader(stream))
     second = Sweep(spec, ROOT).runs[1]['point']
@@ -208,9 +227,9 @@ def flown(tmp_path_factory):
         axis: [value] for axis, value in second.items()}), 'alone')
     result = subprocess.run(sweep_command(alone, directory / 'alone'), cwd=ROOT,
                             capture_output=True, text=True, timeout=300)
-    assert result.returncode == 1, result.stderr
     with open(directory / 'alone' / 'results.csv', encoding='utf-8') as stream:
         local = list(csv.DictReader(stream))
+    assert result.returncode == failed_status(local), result.stderr
     return {'out': out, 'interrupted': interrupted, 'resumed': resumed, 'table': table,
             'again': again, 'table_again': table_again, 'spec': spec, 'local': local}
 
@@ -228,8 +247,7 @@ def test_a_resumed_sweep_flies_only_what_is_missing_here_on_a_dask_cluster(flown
     """The resumed sweep flies the eleven missing runs on the cluster (each row names its Dask
     worker); a third start flies nothing and leaves the table as it was."""
     resumed, again, table = flown['resumed'], flown['again'], flown['table']
-    assert resumed.returncode == 1, resumed.stderr  # 1 s of flight: the fault at 4.5 s never
-    # comes, so every run fails fault_named
+    assert resumed.returncode == failed_status(table), resumed.stderr
     assert (f'{SAMPLED} runs, 1 already flown, {SAMPLED - 1} to fly, on the Dask cluster'
             in resumed.stderr), resumed.stderr
     assert len(table) == SAMPLED and table[0]['worker'].startswith('worker')

@@ -7,7 +7,7 @@ A sweep spec is a YAML mapping (docs/SWEEPS.md; the library is ``share/qt_bringu
       events[0].value: [0.2, 0.4, 0.6] # a scenario field: name, .name and [index] steps
       allocator.mode: [clip, thesis_qp]   # NODE.PARAM: a --set override
       seed: range(1, 4)                # a list, or range(start, stop[, step]) of integers
-    set: {observer.enabled: true}      # fixed --set overrides (optional)
+    set: {observer.enabled: true}      # fixed values of fields or parameters (optional)
     sample: {count: 4, seed: 1}        # a seeded random sample of the grid (optional)
     workers: 2                         # runs at once (optional; --workers wins)
     metrics_after: 4.5                 # [s] the indices count from here (optional, 0)
@@ -95,8 +95,9 @@ def axis_values(key, values):
     return values
 
 
-def field_steps(key):
-    """['events', 0, 'value'] for 'events[0].value'; ScenarioError for anything else."""
+def field_steps(key, where='axes'):
+    """['events', 0, 'value'] for 'events[0].value'; ScenarioError (naming the spec field
+    ``where``) for anything else."""
     steps, position = [], 0
     for match in _STEP.finditer(key):
         if match.start() != position or (position == 0 and match.group(0).startswith('.')):
@@ -104,10 +105,10 @@ def field_steps(key):
         steps.append(match.group(1) if match.group(1) is not None else int(match.group(2)))
         position = match.end()
     if position != len(key) or not steps or not isinstance(steps[0], str):
-        raise ScenarioError(f'axes: {key!r} is not a field path (name, .name and [index] '
+        raise ScenarioError(f'{where}: {key!r} is not a field path (name, .name and [index] '
                             f'steps, e.g. events[0].value) nor NODE.PARAM')
     if steps[0] not in FIELDS:
-        raise ScenarioError(f'axes: {key}: unknown scenario field {steps[0]!r}; fields: '
+        raise ScenarioError(f'{where}: {key}: unknown scenario field {steps[0]!r}; fields: '
                             f'{", ".join(sorted(FIELDS))}; NODE.PARAM for a node of '
                             f'{", ".join(sorted(NODES))}')
     return steps
@@ -119,27 +120,28 @@ def is_parameter(key):
     return bool(dot) and node in NODES and bool(param) and '.' not in param
 
 
-def with_field(data, key, value):
-    """A copy of the raw scenario ``data`` with field ``key`` set to ``value``."""
+def with_field(data, key, value, where='axes'):
+    """A copy of the raw scenario ``data`` with field ``key`` set to ``value`` (errors name the
+    spec field ``where``)."""
     data = copy.deepcopy(data)
-    steps = field_steps(key)
+    steps = field_steps(key, where)
     target = data
     for depth, step in enumerate(steps[:-1]):
         try:
             target = target[step]
         except (KeyError, IndexError, TypeError):
-            where = ''.join(f'[{s}]' if isinstance(s, int) else f'.{s}'
-                            for s in steps[:depth + 1]).lstrip('.')
-            raise ScenarioError(f'axes: {key}: the scenario has no {where}') from None
+            path = ''.join(f'[{s}]' if isinstance(s, int) else f'.{s}'
+                           for s in steps[:depth + 1]).lstrip('.')
+            raise ScenarioError(f'{where}: {key}: the scenario has no {path}') from None
     last = steps[-1]
     if isinstance(last, int):
         if not isinstance(target, list) or last >= len(target):
-            raise ScenarioError(f'axes: {key}: index {last} is past the end of the list')
+            raise ScenarioError(f'{where}: {key}: index {last} is past the end of the list')
     elif not isinstance(target, dict):
-        raise ScenarioError(f'axes: {key}: {key.rsplit(".", 1)[0]} is not a mapping')
+        raise ScenarioError(f'{where}: {key}: {key.rsplit(".", 1)[0]} is not a mapping')
     elif len(steps) > 1 and steps[0] != 'nodes' and last not in target:
         # a typo here would fly identical runs; under nodes.<node> the node refuses unknown names
-        raise ScenarioError(f'axes: {key}: the scenario has no {last!r} there (it has '
+        raise ScenarioError(f'{where}: {key}: the scenario has no {last!r} there (it has '
                             f'{", ".join(map(str, target)) or "nothing"})')
     target[last] = value
     return data
@@ -190,10 +192,13 @@ class Sweep:
             raise ScenarioError(f'{path}: axes: a mapping of at least one axis to its values')
         self.axes = {str(key): axis_values(str(key), values) for key, values in axes.items()}
         fixed = spec.get('set') or {}
-        if not isinstance(fixed, dict) or not all(is_parameter(str(k)) for k in fixed):
-            raise ScenarioError(f'{path}: set: a mapping of NODE.PARAM to a value '
-                                f'(nodes: {", ".join(sorted(NODES))})')
+        if not isinstance(fixed, dict):
+            raise ScenarioError(f'{path}: set: a mapping of a field path or NODE.PARAM to a '
+                                f'value (nodes: {", ".join(sorted(NODES))})')
         self.fixed = {str(k): v for k, v in fixed.items()}
+        for key, value in self.fixed.items():  # a bad field path is refused here, once
+            if not is_parameter(key):
+                self.base = with_field(self.base, key, value, 'set')
         self.workers = self._positive_int(spec, 'workers', os.cpu_count() or 1, path)
         after = spec.get('metrics_after', 0.0)
         if not (isinstance(after, (int, float)) and not isinstance(after, bool)
@@ -229,7 +234,8 @@ class Sweep:
         return value
 
     def _run(self, point):
-        data, overrides = self.base, dict(self.fixed)
+        data = self.base  # with the fixed fields
+        overrides = {k: v for k, v in self.fixed.items() if is_parameter(k)}
         for key, value in point.items():
             if is_parameter(key):
                 overrides[key] = value

@@ -81,16 +81,17 @@ All constant matrices are built at construction; a call does a few 4 x 4 product
 allocator keeps its warm-start state and a scratch matrix: use one per thread.
 """
 from collections import namedtuple
+import functools
 import math
 
 import numpy as np
-import qpsolvers
 
 from qt_common.conventions import GRAVITY
 from qt_common.vehicle import effectiveness_matrix
 
 MODES = ('inverse', 'clip', 'thesis_qp', 'wrench_qp')
 BOUNDED_MODES = ('clip', 'thesis_qp', 'wrench_qp')  # modes whose command is within [0, 1]
+QP_MODES = ('thesis_qp', 'wrench_qp')  # modes that may call the solver
 DEFAULT_WRENCH_WEIGHTS = (1.0, 1.0, 1.0, 1e-3)  # W of wrench_qp, on the normalized residual
 DEFAULT_THESIS_WEIGHTS = tuple(w * w for w in DEFAULT_WRENCH_WEIGHTS)  # Q_i of (5.19) = W_i^2
 DEFAULT_EPSILON = 1e-8         # thesis_qp: epsilon of the epsilon I added to Q
@@ -111,6 +112,15 @@ Allocation = namedtuple('Allocation', [
     'path',       # 'direct' (inverse, clip), 'shortcut', 'warm_start', 'solver' (piqp,
                   # polished to the certified optimum) or 'solver_unpolished' (piqp as is)
 ])
+
+
+@functools.cache
+def qp_solver():
+    """The qpsolvers module, imported on first use: with scipy it costs 0.4-0.5 s of a
+    process's start, which inverse and clip never need. The allocator node of a QP mode calls
+    it at start, so that no real-time step waits for the import."""
+    import qpsolvers
+    return qpsolvers
 
 
 class AllocationError(RuntimeError):
@@ -344,7 +354,7 @@ class MotorAllocator:
                 return x, 'warm_start'
         scale = 1.0 / max(np.abs(P).max(), np.abs(q).max(), 1e-300)  # same minimizer
         try:
-            x = qpsolvers.solve_qp(P * scale, q * scale, G, h, solver='piqp', **_PIQP_OPTIONS)
+            x = qp_solver().solve_qp(P * scale, q * scale, G, h, solver='piqp', **_PIQP_OPTIONS)
         except Exception as error:  # noqa: BLE001 - any solver exception is a failed solve
             raise AllocationError(f'{mode}: piqp raised {type(error).__name__}: '
                                   f'{error}') from error

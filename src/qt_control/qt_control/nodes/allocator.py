@@ -38,7 +38,7 @@ from qt_common.lockstep import StampedInput, step_period_ns
 from qt_common.conventions import quaternion_from_ros, stamp_to_ns
 from qt_common.state import state_from_odometry
 from qt_control.allocation import DEFAULT_THESIS_WEIGHTS, DEFAULT_WRENCH_WEIGHTS, MODES
-from qt_control.allocation import AllocationError, MotorAllocator
+from qt_control.allocation import QP_MODES, AllocationError, MotorAllocator, qp_solver
 from qt_control.descent import DescentGains, ImuDescent, descent_wrench
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu
@@ -52,6 +52,8 @@ class Allocator(LockstepNode, Node):
         super().__init__('allocator')
         vehicle = declare_vehicle(self)
         self.mode = declare(self, 'mode', 'clip', 'allocation mode', choices=MODES)
+        if self.mode in QP_MODES:
+            qp_solver()  # imported now, not at the first saturated step
         weights = {name: declare(self, name, list(default), description, '1', 0.0, 1e6)
                    for name, default, description in (
                        ('thesis_weights', DEFAULT_THESIS_WEIGHTS,
