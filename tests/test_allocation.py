@@ -443,7 +443,8 @@ def test_the_solver_is_imported_only_when_a_qp_needs_it():
     import sys
     script = ('import sys; from qt_common.vehicle import load_vehicle; '
               'from qt_control.allocation import MotorAllocator; '
-              'allocator = MotorAllocator(load_vehicle("ardrone2"), shortcut=False, warm_start=False); '
+              'allocator = MotorAllocator(load_vehicle("ardrone2"), shortcut=False, '
+              'warm_start=False); '
               'allocator.allocate([20.0, 0.0, 0.0, 0.0], "clip"); '
               'print("qpsolvers" in sys.modules, "scipy" in sys.modules, end=" "); '
               'allocator.allocate([30.0, 2.0, 0.0, 0.0], "thesis_qp"); '

@@ -1,5 +1,8 @@
 """The summary of a real-time run: chain latency from the recorder's receive times."""
 import json
+import os
+import subprocess
+import sys
 
 import pytest
 
@@ -9,6 +12,7 @@ from qt_common.wire import codec_for
 from qt_msgs.msg import MotorCommand
 from qt_bringup.bag_reader import read_for_summary
 from qt_bringup.bag_writer import BagWriter
+from qt_bringup.scheduling import FLIGHT_PRIORITY, fifo_prefix, policy_of
 from qt_bringup.summary import realtime_figures, realtime_warnings
 
 PERIOD = 2_000_000   # [ns] at 500 Hz
@@ -79,3 +83,25 @@ def test_a_short_real_time_hover_has_its_figures_in_the_summary(tmp_path):
     assert realtime['steps'] >= 1490 and realtime['steps_answered'] >= 0.95 * realtime['steps']
     assert isinstance(realtime['stale_commands'], int)
     assert not any('exceeds the period' in p for p in summary['problems'])
+    flight = {name: policy for name, policy in realtime['scheduling'].items()
+              if name != 'recorder'}
+    assert set(flight) == {'plant', 'reference', 'controller', 'allocator'}
+    assert realtime['scheduling']['recorder'] == 'normal'
+    _, why_not = fifo_prefix(FLIGHT_PRIORITY)
+    if why_not is None:  # root, CAP_SYS_NICE or ulimit -r: every flight node under SCHED_FIFO
+        assert set(flight.values()) == {f'SCHED_FIFO {FLIGHT_PRIORITY}'}, flight
+    else:                # else a warning says why they ran at normal priority
+        assert set(flight.values()) == {'normal'}, flight
+        assert any(why_not in warning for warning in summary['warnings']), summary['warnings']
+
+
+def test_the_fifo_prefix_starts_a_process_under_sched_fifo_or_says_why_not():
+    assert policy_of(os.getpid()) == 'normal'
+    prefix, why_not = fifo_prefix(FLIGHT_PRIORITY)
+    if why_not is not None:
+        assert prefix == [] and ('not permitted' in why_not or 'chrt' in why_not), why_not
+        return
+    child = subprocess.run(prefix + [sys.executable, '-c', 'import os, sys; from qt_bringup.'
+                                     'scheduling import policy_of; print(policy_of(os.getpid()))'],
+                           capture_output=True, text=True, check=True)
+    assert child.stdout.strip() == f'SCHED_FIFO {FLIGHT_PRIORITY}'

@@ -46,6 +46,8 @@ CASES = {
                 'thesis_weights needs four finite values >= 0'),
     'graph': ([], ['--set', 'controller.use_supervisor=false'],
               'controller.use_supervisor is false while the observer supervises'),
+    'priority_lockstep': ([], ['--priority', '20'], 'with --realtime or --strict-realtime only'),
+    'priority_range': ([], ['--realtime', '--priority', '100'], '--priority 100: the SCHED_FIFO'),
 }
 
 

@@ -10,8 +10,9 @@
   CPU time per step of each of its processes, which other load on the machine disturbs less
   than the wall time.
 - ``realtime_latency``: the hover graph on the wall clock, recorded, 60 s at 500 Hz and at
-  200 Hz: the chain latency odom -> motors/command (median, p99, max), the share of steps
-  answered within the period and the steps the plant integrated with a stale command.
+  200 Hz with the flight nodes under SCHED_FIFO, and at 500 Hz with normal scheduling: the
+  chain latency odom -> motors/command (median, p99, max), the share of steps answered within
+  the period and the steps the plant integrated with a stale command.
 - ``dds_round_trip``: publish-to-receive round trip of a small message between this process
   and an ``echo`` relay process, measured on a kept rcl wait set, against the same loop between
   two nodes of one process.
@@ -44,6 +45,7 @@ from std_msgs.msg import Header
 from qt_common import qos
 from qt_bringup.bringup import NodeProcess, Run, STOP_TIMEOUT
 from qt_bringup.scenario import load_scenario
+from qt_bringup.scheduling import FLIGHT_PRIORITY
 
 RELAY = ('qt_bringup', 'relay')
 CHAIN = ('plant', 'reference', 'controller', 'allocator')
@@ -249,22 +251,25 @@ def bench_hover_graph_rtf(repeats=3, duration=5.0):
 # -- real time -------------------------------------------------------------------------------
 
 def bench_realtime_latency(duration=60.0, rates=(500.0, 200.0)):
-    """The hover graph on the wall clock, recorded, at each control rate: the summary's
-    ``realtime`` figures (chain latency odom -> motors/command from the recorder's receive
-    times, share of steps answered within the period, stale commands)."""
+    """The hover graph on the wall clock, recorded, at each control rate with the flight
+    nodes under SCHED_FIFO (``qt_bringup.scheduling``), and at the first rate with normal
+    scheduling: the summary's ``realtime`` figures (chain latency odom -> motors/command from
+    the recorder's receive times, share of steps answered within the period, stale commands,
+    the scheduling each node had)."""
     result = {'unit': 'ms (latency), share of steps (answered_within_period)',
               'measured': 'odom -> motors/command of the same stamp, both as received by the '
                           'recorder; a step is answered within the period when its command '
                           'came less than one period after its odom',
               'scenario': 'hover', 'simulated_s': duration}
-    for rate in rates:
+    for rate, priority, name in [(rate, FLIGHT_PRIORITY, f'{rate:g}_hz') for rate in rates] + \
+            [(rates[0], 0, f'{rates[0]:g}_hz_normal_scheduling')]:
         out = tempfile.mkdtemp(prefix='qt-bench-realtime-')
         scenario = dict(load_scenario('hover'), duration=duration, control_rate=rate)
-        summary = Run(scenario, out, realtime=True).execute()
+        summary = Run(scenario, out, realtime=True, priority=priority).execute()
         if summary['problems'] or 'realtime' not in summary:
             raise RuntimeError(f'real-time run at {rate:g} Hz in {out} failed: '
                                + '; '.join(summary['problems']))
-        result[f'{rate:g}_hz'] = summary['realtime']
+        result[name] = dict(summary['realtime'], warnings=summary['warnings'])
         shutil.rmtree(out, ignore_errors=True)
     result['context'] = machine_context()
     return result

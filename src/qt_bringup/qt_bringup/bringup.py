@@ -36,6 +36,7 @@ from qt_bringup.bag_recover import recover
 from qt_bringup.domains import DomainClaim
 from qt_bringup.run_parameters import parameter_files, run_parameters
 from qt_bringup.scenario import NODES
+from qt_bringup.scheduling import FLIGHT_PRIORITY, fifo_prefix, policy_of
 from qt_bringup.summary import summarize
 
 RECORDER = ('qt_bringup', 'recorder')
@@ -100,10 +101,10 @@ def unclean_stop(name, status, process, timeout=STOP_TIMEOUT):
 class NodeProcess:
     """One node of the run: its process and its log file."""
 
-    def __init__(self, name, package, exe, param_files, log_dir, env):
+    def __init__(self, name, package, exe, param_files, log_dir, env, prefix=()):
         self.name = name
         self.log_path = os.path.join(log_dir, f'{name}.log')
-        command = [executable(package, exe), '--ros-args', '-r', f'__node:={name}']
+        command = [*prefix, executable(package, exe), '--ros-args', '-r', f'__node:={name}']
         for path in param_files:
             command += ['--params-file', path]
         self.log = open(self.log_path, 'w', encoding='utf-8')
@@ -172,11 +173,13 @@ class Run:
     """A scenario run: processes, graph checks, the START event, monitoring, shutdown."""
 
     def __init__(self, scenario, out_dir, realtime=False, overrides=None, record=True,
-                 strict_realtime=False):
+                 strict_realtime=False, priority=FLIGHT_PRIORITY):
         self.scenario = scenario
         self.out_dir = out_dir
         self.realtime = realtime
         self.strict_realtime = strict_realtime
+        self.priority = priority  # SCHED_FIFO of the flight nodes in real time (0: normal)
+        self.scheduling = None    # {node: its scheduling policy} of a real-time run
         self.overrides = overrides or {}
         self.record = record
         self.processes = {}
@@ -222,9 +225,15 @@ class Run:
                                stream)
             self.processes['recorder'] = NodeProcess('recorder', *RECORDER, [recorder_params],
                                                      log_dir, env)
+        prefix = []
+        if self.realtime and self.priority:  # flight nodes under SCHED_FIFO (qt_bringup.scheduling)
+            prefix, why_not = fifo_prefix(self.priority)
+            if why_not:
+                self.warnings.append(f'the flight nodes ran at normal priority: {why_not}')
         for node, param_files in files.items():
             package, exe = NODES[node]
-            self.processes[node] = NodeProcess(node, package, exe, param_files, log_dir, env)
+            self.processes[node] = NodeProcess(node, package, exe, param_files, log_dir, env,
+                                               prefix)
         return bag_dir
 
     def dead_nodes(self):
@@ -277,6 +286,9 @@ class Run:
                 stable_since = None
             elif stable_since is None:
                 stable_since = time.monotonic()
+        if self.realtime:
+            self.scheduling = {name: policy_of(process.process.pid)
+                               for name, process in self.processes.items()}
         start = SimEvent(kind=SimEvent.START)
         self.start_publisher.publish(start)
         started = time.monotonic()
@@ -336,6 +348,8 @@ class Run:
                             wall_time=time.monotonic() - wall_start,
                             strict_realtime=self.strict_realtime)
         summary['ros_domain_id'] = self.domain_id
+        if self.scheduling is not None and 'realtime' in summary:
+            summary['realtime']['scheduling'] = self.scheduling
         if self.flight_wall_time is not None:  # START to finished: the real-time factor's wall
             summary['flight_wall_time'] = round(self.flight_wall_time, 3)
         with open(os.path.join(self.out_dir, 'summary.json'), 'w', encoding='utf-8') as stream:

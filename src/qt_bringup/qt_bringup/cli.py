@@ -2,7 +2,7 @@
 
   demo                  the headline scenario, recorded, with a short report
   test [PYTEST ARGS]    the test suite
-  run SCENARIO [--seed N] [--out DIR] [--realtime | --strict-realtime]
+  run SCENARIO [--seed N] [--out DIR] [--realtime | --strict-realtime [--priority P]]
                [--set NODE.PARAM=VALUE ...]
   scenarios             the scenario library: what each flies and the outcome it states
   sweep SPEC [--out DIR] [--workers N | --engine dask --scheduler ADDRESS]
@@ -26,6 +26,7 @@ import sys
 from qt_bringup.criteria import describe
 from qt_bringup.domains import DomainError
 from qt_bringup.scenario import ScenarioError, library, load_scenario
+from qt_bringup.scheduling import FLIGHT_PRIORITY, MAX_PRIORITY
 
 ROOT = os.environ.get('QT_ROOT') or os.getcwd()
 DEMO_SCENARIO = 'hover'
@@ -65,6 +66,11 @@ def report_lines(summary):
                      f"{realtime['period_ms']} ms); {realtime['answered_within_period']:.2%} of "
                      f"the steps answered within the period; {realtime['stale_commands']} stale "
                      f"commands")
+    if realtime and 'scheduling' in realtime:
+        policies = sorted(set(realtime['scheduling'].values()))
+        lines.append('  scheduling: ' + '; '.join(
+            f"{policy}: {', '.join(n for n, p in realtime['scheduling'].items() if p == policy)}"
+            for policy in policies))
     for criterion in summary['criteria']:
         mark = 'ok  ' if criterion['passed'] else 'FAIL'
         lines.append(f"  [{mark}] {criterion['name']}: {criterion['detail']}")
@@ -86,10 +92,15 @@ def run_scenario(args):
         raise ScenarioError(f'{os.path.abspath(args.out)} already holds a run; '
                             f'choose another --out')
     realtime = args.realtime or args.strict_realtime
+    if args.priority is not None and not (realtime and 0 <= args.priority <= MAX_PRIORITY):
+        raise ScenarioError(f'--priority {args.priority}: the SCHED_FIFO priority of a real-time '
+                            f'run\'s flight nodes, 1-{MAX_PRIORITY}, or 0 for normal scheduling; '
+                            f'with --realtime or --strict-realtime only')
     check_parameters(run_parameters(scenario, overrides, realtime))
     out = os.path.abspath(args.out or default_out_dir(scenario['name']))
+    priority = FLIGHT_PRIORITY if args.priority is None else args.priority
     summary = Run(scenario, out, realtime=realtime, overrides=overrides,
-                  strict_realtime=args.strict_realtime).execute()
+                  strict_realtime=args.strict_realtime, priority=priority).execute()
     print('\n'.join(report_lines(summary)), file=sys.stderr)
     print(out)
     if summary['outcome'] == 'interrupted':
@@ -190,6 +201,9 @@ def main(argv=None):
                      help='step on the wall clock instead of lockstep')
     run.add_argument('--strict-realtime', action='store_true',
                      help='real time, and a chain latency p99 over the period fails the run')
+    run.add_argument('--priority', type=int, metavar='P',
+                     help=f'real time: SCHED_FIFO priority of the flight nodes (default '
+                          f'{FLIGHT_PRIORITY}; 0: normal scheduling)')
     run.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
                      help='override a node parameter (repeatable)')
     sub.add_parser('scenarios', help='list the scenario library')
