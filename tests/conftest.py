@@ -114,10 +114,16 @@ def qt_run(*args, timeout=600, env=None, own_domain=False):
     return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
 
 
-def qt_runs(*runs, parallel=2):
+# `qt run`s flown at once by qt_runs: two in a test process of its own (a graph takes about 1.4
+# cores), one on each pytest-xdist worker, whose workers already share the cores (two pairs on
+# two cores made the suite slower than one process flying pairs).
+FLIGHTS_AT_ONCE = 1 if os.environ.get('PYTEST_XDIST_WORKER') else 2
+
+
+def qt_runs(*runs, parallel=FLIGHTS_AT_ONCE):
     """Several `qt run`s (each an argument tuple), ``parallel`` at a time, each on a ROS
-    domain of its own: lockstep makes their bags what they would be alone, and two graphs at
-    once use the two cores better than one. Returns their CompletedProcesses in order."""
+    domain of its own: lockstep makes their bags what they would be alone. Returns their
+    CompletedProcesses in order."""
     from concurrent.futures import ThreadPoolExecutor
     with ThreadPoolExecutor(max_workers=parallel) as pool:
         return list(pool.map(lambda args: qt_run(*args, own_domain=True), runs))
@@ -172,7 +178,16 @@ def pytest_configure(config):
                                        'runs these after the others, with nothing else running')
 
 
+# The files with the longest flights (`--durations`, 2026-12-22), run first so that the
+# pytest-xdist workers, which take a file each in this order, end together.
+LONG_FILES = ('test_sweep.py', 'test_ch5_scenarios.py', 'test_qp_scenarios.py',
+              'test_mpc_scenarios.py', 'test_ch3_scenarios.py', 'test_vision_scenario.py',
+              'test_observer_scenarios.py', 'test_hover_run.py', 'test_world_scenarios.py')
+
+
 def pytest_collection_modifyitems(config, items):
+    rank = {name: index for index, name in enumerate(LONG_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(LONG_FILES)))  # stable
     if config.getoption('--opt-in'):
         return
     skip = pytest.mark.skip(reason='opt-in (long): run with ./qt test --opt-in')
