@@ -30,7 +30,7 @@ from qt_bringup.scheduling import FLIGHT_PRIORITY, MAX_PRIORITY
 
 ROOT = os.environ.get('QT_ROOT') or os.getcwd()
 DEMO_SCENARIO = 'hover'
-MAX_TEST_WORKERS = 4  # each worker flies graphs of six processes, some two at a time
+MAX_TEST_WORKERS = 4  # pytest-xdist workers of the suite; each flies one graph at a time
 
 
 def default_out_dir(name):
@@ -160,7 +160,7 @@ def run_report(args):
     return 0
 
 
-def test_workers():
+def suite_workers():
     """pytest-xdist workers of the suite's first phase: one per core, at most MAX_TEST_WORKERS."""
     return min(len(os.sched_getaffinity(0)), MAX_TEST_WORKERS)
 
@@ -169,7 +169,7 @@ def run_tests(pytest_args):
     """pytest on tests/, or on what the arguments name (then as one pytest run).
 
     Without arguments, in two phases: every test but those marked ``alone``, a test file per
-    worker on :func:`test_workers` workers (lockstep flights do not depend on timing, so they
+    worker on :func:`suite_workers` workers (lockstep flights do not depend on timing, so they
     share the cores), then the ``alone`` tests (real-time flights) with nothing else running.
     Quiet, naming the ten slowest items of each phase. The exit status is the first failure's.
     """
@@ -179,7 +179,7 @@ def run_tests(pytest_args):
         return subprocess.call(pytest + ([] if paths else [os.path.join(ROOT, 'tests')]) +
                                pytest_args, cwd=ROOT)
     suite = pytest + [os.path.join(ROOT, 'tests'), '-q', '--durations=10']
-    workers = test_workers()
+    workers = suite_workers()
     parallel = ['-n', str(workers), '--dist', 'loadfile'] if workers > 1 else []
     statuses = [subprocess.call(suite + parallel + ['-m', 'not alone'], cwd=ROOT),
                 subprocess.call(suite + ['-m', 'alone'], cwd=ROOT)]

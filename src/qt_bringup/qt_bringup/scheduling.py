@@ -34,7 +34,10 @@ def fifo_prefix(priority):
 
 
 def policy_of(pid):
-    """'SCHED_FIFO <priority>' or 'normal' for the main thread of process ``pid``."""
-    if os.sched_getscheduler(pid) == os.SCHED_FIFO:
-        return f'SCHED_FIFO {os.sched_getparam(pid).sched_priority}'
+    """'SCHED_FIFO <priority>', 'normal' or 'exited' for the main thread of process ``pid``."""
+    try:
+        if os.sched_getscheduler(pid) == os.SCHED_FIFO:
+            return f'SCHED_FIFO {os.sched_getparam(pid).sched_priority}'
+    except ProcessLookupError:
+        return 'exited'
     return 'normal'
