@@ -174,8 +174,9 @@ def pytest_configure(config):
     config.addinivalue_line('filterwarnings', 'ignore::DeprecationWarning:lark.*')
     config.addinivalue_line('markers', 'opt_in: a long test (soak, many flights), run only with '
                                        '--opt-in: `./qt test --opt-in -m opt_in`')
-    config.addinivalue_line('markers', 'alone: a flight on the wall clock (real time); `./qt test` '
-                                       'runs these after the others, with nothing else running')
+    config.addinivalue_line('markers', 'alone: a flight that depends on the wall clock (real time, '
+                                       'or a kill timed by a probe); `./qt test` runs these after '
+                                       'the others, with nothing else running')
 
 
 # The files with the longest flights (`--durations`, 2026-12-22), run first so that the
