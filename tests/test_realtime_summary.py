@@ -101,7 +101,7 @@ def test_the_fifo_prefix_starts_a_process_under_sched_fifo_or_says_why_not():
     if why_not is not None:
         assert prefix == [] and ('not permitted' in why_not or 'chrt' in why_not), why_not
         return
-    child = subprocess.run(prefix + [sys.executable, '-c', 'import os, sys; from qt_bringup.'
+    child = subprocess.run(prefix + [sys.executable, '-c', 'import os; from qt_bringup.'
                                      'scheduling import policy_of; print(policy_of(os.getpid()))'],
                            capture_output=True, text=True, check=True)
     assert child.stdout.strip() == f'SCHED_FIFO {FLIGHT_PRIORITY}'
