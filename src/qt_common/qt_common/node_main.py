@@ -1,5 +1,6 @@
 """The ``main()`` every node shares: start, spin lean, stop cleanly, never die silently."""
 import faulthandler
+import gc
 import os
 import signal
 import subprocess
@@ -114,6 +115,7 @@ def run_node(node_class, args=None):
     try:
         node = node_class()
         check_overrides(node)
+        gc.freeze()  # what start-up built is never scanned again (docs/ARCHITECTURE.md)
         spin = getattr(node, 'spin_loop', spin_lean)
         spin(node, idle=getattr(node, 'on_idle', None),
              wait_timeout=getattr(node, 'wait_timeout', 0.01), stop=stop)
