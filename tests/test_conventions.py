@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from qt_common.conventions import (GRAVITY, euler_from_quaternion, quaternion_from_euler,
-                                   quaternion_multiply, rotation_matrix)
+                                   quaternion_from_rotation_matrix, quaternion_multiply,
+                                   rotation_matrix)
 from qt_common.vehicle import effectiveness_matrix, load_vehicle
 
 VEHICLES = ('ardrone2', 'ardrone2_h60', 'hummingbird')
@@ -29,6 +30,15 @@ def test_rotation_matrix_is_zyx_body_to_world():
     assert np.allclose(r, rz @ ry @ rx, atol=1e-12)
     nose_down = np.array(rotation_matrix(quaternion_from_euler(0.0, 0.3, 0.0)))
     assert (nose_down @ [1, 0, 0])[2] < 0
+
+
+def test_the_rotation_matrix_round_trips_through_the_quaternion():
+    """Given random unit quaternions with w >= 0 (near every branch of Shepperd's method), the
+    quaternion of their rotation matrix is the same quaternion."""
+    rng = np.random.default_rng(3)
+    for q in rng.normal(size=(2000, 4)):
+        q = q / np.linalg.norm(q) * (1 if q[0] >= 0 else -1)
+        assert quaternion_from_rotation_matrix(rotation_matrix(q)) == pytest.approx(q, abs=1e-12)
 
 
 def test_quaternion_product_composes_rotations():

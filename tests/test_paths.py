@@ -20,9 +20,9 @@ PATHS = {
 
 
 @pytest.mark.parametrize('name', sorted(PATHS))
-def test_velocity_and_acceleration_are_the_derivatives_of_the_position(name):
-    """Central differences of position and velocity match the analytic derivatives (away from
-    the corners of the height profile, where the velocity steps)."""
+def test_velocity_acceleration_and_jerk_are_the_derivatives_of_the_position(name):
+    """Central differences of position, velocity and acceleration match the analytic
+    derivatives (away from the corners of the height profile, where the velocity steps)."""
     path = path_from_config(PATHS[name])
     h = 1e-5
     for t in path.start + np.array([0.3, 2.1, 7.7, 13.0, 31.0]):
@@ -30,8 +30,10 @@ def test_velocity_and_acceleration_are_the_derivatives_of_the_position(name):
         ahead, behind = path.at(t + h), path.at(t - h)
         velocity = (np.subtract(ahead.position, behind.position)) / (2 * h)
         acceleration = (np.subtract(ahead.velocity, behind.velocity)) / (2 * h)
+        jerk = (np.subtract(ahead.acceleration, behind.acceleration)) / (2 * h)
         assert np.allclose(velocity, point.velocity, atol=1e-6)
         assert np.allclose(acceleration, point.acceleration, atol=1e-5)
+        assert np.allclose(jerk, point.jerk, atol=1e-4)
         assert (ahead.yaw - behind.yaw) / (2 * h) == pytest.approx(point.yaw_rate, abs=1e-6)
 
 
@@ -43,7 +45,7 @@ def test_before_its_start_a_path_holds_its_first_point_at_rest(name):
         if t < path.start:
             held = path.at(t)
             assert held.position == first.position and held.yaw == first.yaw
-            assert held.velocity == held.acceleration == (0.0, 0.0, 0.0)
+            assert held.velocity == held.acceleration == held.jerk == (0.0, 0.0, 0.0)
             assert held.yaw_rate == 0.0
 
 

@@ -59,6 +59,26 @@ def rotation_matrix(q):
             (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
 
 
+def quaternion_from_rotation_matrix(r):
+    """Unit (w, x, y, z) quaternion with w >= 0 of a rotation matrix ``r`` (nested rows), the
+    inverse of :func:`rotation_matrix` (Shepperd's method: the largest of the four squares
+    is taken first, so that no division is by a small number)."""
+    trace = r[0][0] + r[1][1] + r[2][2]
+    squares = (1 + trace, 1 + r[0][0] - r[1][1] - r[2][2], 1 - r[0][0] + r[1][1] - r[2][2],
+               1 - r[0][0] - r[1][1] + r[2][2])
+    k = max(range(4), key=squares.__getitem__)
+    s = 2 * math.sqrt(max(squares[k], 0.0))
+    if k == 0:
+        q = (s / 4, (r[2][1] - r[1][2]) / s, (r[0][2] - r[2][0]) / s, (r[1][0] - r[0][1]) / s)
+    elif k == 1:
+        q = ((r[2][1] - r[1][2]) / s, s / 4, (r[0][1] + r[1][0]) / s, (r[0][2] + r[2][0]) / s)
+    elif k == 2:
+        q = ((r[0][2] - r[2][0]) / s, (r[0][1] + r[1][0]) / s, s / 4, (r[1][2] + r[2][1]) / s)
+    else:
+        q = ((r[1][0] - r[0][1]) / s, (r[0][2] + r[2][0]) / s, (r[1][2] + r[2][1]) / s, s / 4)
+    return q if q[0] >= 0 else tuple(-c for c in q)
+
+
 def euler_from_quaternion(q):
     """ZYX Euler angles (roll phi, pitch theta, yaw psi) [rad] of a (w, x, y, z) quaternion (3.100)."""
     w, x, y, z = q

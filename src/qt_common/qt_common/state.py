@@ -64,7 +64,8 @@ def is_finite_state(state):
 
 
 def reference_from_setpoint(msg):
-    """Position, velocity, acceleration, yaw and yaw rate of a qt_msgs/TrajectorySetpoint.
+    """Position, velocity, acceleration, yaw, yaw rate and jerk of a qt_msgs/TrajectorySetpoint
+    (the field order of ``qt_control.law.Reference``).
 
     NaN means "not controlled" (see the message): NaN feed-forward terms become zero. A
     non-finite position or yaw makes the setpoint unusable: ValueError.
@@ -81,4 +82,4 @@ def reference_from_setpoint(msg):
         raise ValueError(f'setpoint yaw {msg.yaw} is not finite')
     yaw_rate = msg.yaw_rate if math.isfinite(msg.yaw_rate) else 0.0
     return (vector(msg.position, True), vector(msg.velocity, False),
-            vector(msg.acceleration, False), msg.yaw, yaw_rate)
+            vector(msg.acceleration, False), msg.yaw, yaw_rate, vector(msg.jerk, False))

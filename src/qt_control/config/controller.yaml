@@ -132,3 +132,14 @@
       alpha2: [0.8, 0.8, 0.8]         # [1] Table 4.2's alpha1 (Table 3.5's alpha2)
       track_timeout: 0.5              # [s] an older track counts as not detected; added
       attitude_compensation: true     # de-rotate the pixel ray with the full R(q); added
+    # se3: the geometric SE(3) law of Lee, Leok and McClamroch (CDC 2010), the baseline of
+    # RotorPy, MRS and PX4; not a law of the thesis (qt_control/geometric.py). Gains are
+    # closed-loop natural frequencies and damping ratios, turned into gains with the vehicle's
+    # mass and inertia, so the preset flies any vehicle file with the same poles.
+    se3:
+      position_frequency: [2.5, 2.5, 3.0]  # [rad/s] x, y, z
+      position_damping: [0.8, 0.8, 1.0]    # [1]
+      attitude_frequency: [8.0, 8.0, 4.0]  # [rad/s] roll, pitch, yaw
+      attitude_damping: [0.8, 0.8, 0.8]    # [1]
+      max_tilt: 0.6981317007977318         # [rad] 40 deg, safety limit (added)
+      min_vertical_acceleration: 2.0       # [m/s^2] safety floor of F_z / m (added)

@@ -12,7 +12,8 @@ Reference = namedtuple('Reference', [
     'acceleration',  # [m/s^2]
     'yaw',           # [rad]
     'yaw_rate',      # [rad/s]
-])
+    'jerk',          # [m/s^3] (0, 0, 0) unless the reference carries it
+], defaults=((0.0, 0.0, 0.0),))
 
 ControlOutput = namedtuple('ControlOutput', [
     'thrust',              # [N] u1 along body z

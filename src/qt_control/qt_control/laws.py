@@ -9,6 +9,7 @@ rotation_body_camera, camera_offset, target_height; the controller's ``camera.*`
 from qt_control.backstepping import LinearBackstepping, LinearBacksteppingGains
 from qt_control.backstepping import NonlinearBackstepping, NonlinearBacksteppingGains
 from qt_control.finite_time import FiniteTimeGains, FiniteTimeSlidingMode
+from qt_control.geometric import GeometricControl, GeometricGains
 from qt_control.hyperbolic import HyperbolicGains, HyperbolicSaturation
 from qt_control.ibvs import ImageBasedVisualServoing, ImageServoGains
 from qt_control.linear_feedback import LinearFeedback, LinearFeedbackGains
@@ -25,4 +26,5 @@ LAWS = {law.name: (law, gains) for law, gains in (
     (QuaternionBackstepping, QuaternionBacksteppingGains),
     (FiniteTimeSlidingMode, FiniteTimeGains),
     (ImageBasedVisualServoing, ImageServoGains),
+    (GeometricControl, GeometricGains),
 )}

@@ -1,6 +1,6 @@
 """Reference paths of the thesis's experiments: where the vehicle should be at time t.
 
-Each path gives a :class:`PathPoint` (position, velocity, acceleration, yaw, yaw rate) at any
+Each path gives a :class:`PathPoint` (position, velocity, acceleration, yaw, yaw rate, jerk) at any
 time t [s], from analytic derivatives (no finite differences). Before its ``start`` a path
 holds its first point (zero velocity). Paths are read from plain dictionaries
 (:func:`path_from_config`), the form a scenario's YAML gives:
@@ -27,7 +27,8 @@ PathPoint = namedtuple('PathPoint', [
     'acceleration',  # [m/s^2]
     'yaw',           # [rad]
     'yaw_rate',      # [rad/s]
-])
+    'jerk',          # [m/s^3]
+], defaults=((0.0, 0.0, 0.0),))
 
 
 def _finite(name, value, size=None):
@@ -78,10 +79,11 @@ class Circle(Path):
         position = (cx + a * c, cy + a * s, cz)
         velocity = (-a * w * s, a * w * c, 0.0)
         acceleration = (-a * w * w * c, -a * w * w * s, 0.0)
+        jerk = (a * w ** 3 * s, -a * w ** 3 * c, 0.0)
         if self.tangent:
             yaw = angle + math.copysign(math.pi / 2, w)
-            return PathPoint(position, velocity, acceleration, yaw, w)
-        return PathPoint(position, velocity, acceleration, self.yaw, 0.0)
+            return PathPoint(position, velocity, acceleration, yaw, w, jerk)
+        return PathPoint(position, velocity, acceleration, self.yaw, 0.0, jerk)
 
 
 class Helix(Path):
@@ -104,7 +106,8 @@ class Helix(Path):
         position = (x0 + self.speed * tau, y0 + a * s, z0 + a * c - a)
         velocity = (self.speed, a * w * c, -a * w * s)
         acceleration = (0.0, -a * w * w * s, -a * w * w * c)
-        return PathPoint(position, velocity, acceleration, self.yaw, 0.0)
+        jerk = (0.0, -a * w ** 3 * c, a * w ** 3 * s)
+        return PathPoint(position, velocity, acceleration, self.yaw, 0.0, jerk)
 
 
 class VerticalHelix(Path):
@@ -140,7 +143,8 @@ class VerticalHelix(Path):
         position = (self.center[0] + a * c, self.center[1] + a * s, z)
         velocity = (-a * w * s, a * w * c, vz)
         acceleration = (-a * w * w * c, -a * w * w * s, 0.0)
-        return PathPoint(position, velocity, acceleration, self.yaw, 0.0)
+        jerk = (a * w ** 3 * s, -a * w ** 3 * c, 0.0)
+        return PathPoint(position, velocity, acceleration, self.yaw, 0.0, jerk)
 
 
 KINDS = {'circle': Circle, 'helix': Helix, 'vertical_helix': VerticalHelix}

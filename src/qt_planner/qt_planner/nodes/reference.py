@@ -3,7 +3,7 @@
 It publishes every ``period_steps`` control steps, stamped t_k, the set-point in force at t_k
 (zero velocity, acceleration and jerk) or, once the optional ``path`` (YAML text of
 qt_planner.paths.path_from_config: circle, helix, vertical_helix) has started, the path's
-position, velocity, acceleration, yaw and yaw rate at t_k. Nothing at or after ``duration``
+position, velocity, acceleration, jerk, yaw and yaw rate at t_k. Nothing at or after ``duration``
 (the plant's; 0: no end).
 
 In lockstep the references are a function of time alone, so they are published ahead of the
@@ -126,6 +126,7 @@ class ReferencePublisher(Node):
         msg.position.x, msg.position.y, msg.position.z = position
         msg.velocity.x, msg.velocity.y, msg.velocity.z = point.velocity
         msg.acceleration.x, msg.acceleration.y, msg.acceleration.z = point.acceleration
+        msg.jerk.x, msg.jerk.y, msg.jerk.z = point.jerk
         msg.yaw = point.yaw
         msg.yaw_rate = point.yaw_rate
         self.publisher.publish(msg)
