@@ -16,6 +16,9 @@
 - ``dds_round_trip``: publish-to-receive round trip of a small message between this process
   and an ``echo`` relay process, measured on a kept rcl wait set, against the same loop between
   two nodes of one process.
+- ``peer_circle``: RotorPy's SE3 controller (in an environment of its own, made on first use)
+  and each of this stack's laws with and without the UDE on RotorPy's circle task
+  (``qt_bringup/peer.py``): RMSE, largest error and steps/s of both sides.
 - ``physics_steps``: RK4 steps/s of the plant's dynamics core (``benchmarks/bench_dynamics.py``).
 
 Every figure is a median of repeats with its unit and the machine it was measured on; nothing
@@ -44,6 +47,7 @@ from std_msgs.msg import Header
 
 from qt_common import qos
 from qt_bringup.bringup import NodeProcess, Run, STOP_TIMEOUT
+from qt_bringup.peer import bench_peer_circle
 from qt_bringup.scenario import load_scenario
 from qt_bringup.scheduling import FLIGHT_PRIORITY
 
@@ -442,6 +446,7 @@ BENCHMARKS = {
     'hover_graph_rtf': bench_hover_graph_rtf,
     'realtime_latency': bench_realtime_latency,
     'dds_round_trip': bench_dds_round_trip,
+    'peer_circle': bench_peer_circle,
     **{name: functools.partial(_repository_benchmark, *entry)
        for name, entry in REPOSITORY_BENCHMARKS.items()},
 }
