@@ -14,7 +14,8 @@ from qt_common.conventions import rotation_matrix
 from qt_common.state import VehicleState
 from qt_common.vehicle import load_vehicle
 from qt_control.geometric import GeometricControl, GeometricGains, attitude_error
-from qt_control.geometric import desired_rates, desired_rotation
+from qt_control.geometric import desired_rotation
+from qt_control.kinematics import flat_rates
 from qt_control.law import Reference, hover_reference
 from qt_planner.paths import Circle
 from test_laws_advanced import fly
@@ -65,8 +66,8 @@ def test_the_desired_rates_are_the_rate_of_the_desired_rotation():
     for t in (0.3, 1.1, 2.0, 4.7):
         w = rotation(t).T @ (rotation(t + h) - rotation(t - h)) / (2 * h)
         point = circle.at(t)
-        expected = desired_rates(tuple(map(tuple, rotation(t))), force(t), point.jerk,
-                                 point.yaw_rate, m)
+        expected = flat_rates(tuple(map(tuple, rotation(t))), force(t), point.jerk,
+                              point.yaw_rate, m)
         assert (w[2, 1], w[0, 2], w[1, 0]) == pytest.approx(expected, abs=1e-6)
 
 
@@ -76,7 +77,7 @@ def on_reference_state(law, point):
     force = law.desired_force(VehicleState(0, point.position, point.velocity,
                                            (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), reference)
     r_d = desired_rotation(force, point.yaw)
-    rates = desired_rates(r_d, force, point.jerk, point.yaw_rate, law.mass)
+    rates = flat_rates(r_d, force, point.jerk, point.yaw_rate, law.mass)
     return VehicleState(0, point.position, point.velocity, quaternion_from_rotation_matrix(r_d),
                         rates), force
 

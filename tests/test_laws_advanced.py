@@ -29,6 +29,7 @@ from qt_control.quaternion_backstepping import desired_quaternion_2_60
 from qt_control.quaternion_backstepping import printed_desired_quaternion_3_83
 from qt_control.quaternion_backstepping import printed_torque_3_99, tilt_quaternion_2_59
 from qt_control.quaternion_backstepping import torque_3_97
+from qt_planner.paths import Circle
 from qt_sim.camera import CameraModel, R_BODY_OPTICAL
 from qt_sim.dynamics import Quadrotor, commanded_rotor_speeds
 from plant_loop import RATE, hold, state_at, state_of
@@ -467,6 +468,45 @@ def test_quaternion_law_tracks_the_circle_with_a_continuous_desired_quaternion()
     assert np.sum(np.abs(np.diff(yaw_d)) > math.pi) >= 2        # psi_d wrapped
     memoryless = np.array([desired_quaternion_2_60(m, y) for m, y in zip(mu, yaw_d)])
     assert np.abs(np.diff(memoryless, axis=0)).max() > 1.9
+
+
+def test_with_its_rate_fed_forward_the_quaternion_law_leaves_only_the_gyroscopic_torque():
+    """Given the vehicle exactly at q_d and turning at q_d's own rate Omega_d, (3.97) with the
+    rate feed-forward (beyond the thesis) gives the gyroscopic term alone, while the thesis's
+    regulator (Omega_d = 0) brakes the rate with -(J K1 / 2 + K2) Omega."""
+    gains = QuaternionBacksteppingGains()
+    rates = (0.3, -0.2, 1.0)
+    identity = (1.0, 0.0, 0.0, 0.0)
+    jx, jy, jz = VEHICLE.inertia
+    p, q, r = rates
+    gyro = ((jz - jy) * q * r, (jx - jz) * r * p, (jy - jx) * p * q)
+    tracked = torque_3_97(identity, rates, VEHICLE.inertia, gains.k1, gains.k2, rates)
+    assert tracked == pytest.approx(gyro, abs=1e-15)
+    regulated = torque_3_97(identity, rates, VEHICLE.inertia, gains.k1, gains.k2)
+    assert regulated == pytest.approx(tuple(
+        g - (j * k1 / 2 + k2) * w
+        for g, j, k1, k2, w in zip(gyro, VEHICLE.inertia, gains.k1, gains.k2, rates)))
+
+
+def test_the_rate_feed_forward_makes_the_quaternion_law_track_a_circle_closer():
+    """Given the drag-free plant on the 1 m circle at 1 m/s with a fixed heading, when the
+    quaternion law flies it with the reference's jerk, then with rate_feed_forward its error is
+    several times smaller than the thesis's regulator's (the attitude no longer lags the
+    turning thrust direction)."""
+    vehicle = dataclasses.replace(VEHICLE, linear_drag=(0.0, 0.0, 0.0))
+    circle = Circle((0.0, 0.0, 1.0), 1.0, 1.0, yaw=0.0)
+    rmse = {}
+    for feed_forward in (False, True):
+        law = QuaternionBackstepping(vehicle, dataclasses.replace(
+            QuaternionBacksteppingGains(), rate_feed_forward=feed_forward))
+        sim, positions = fly(law, lambda t: Reference(*circle.at(t)), 12.0,
+                             position=circle.at(0.0).position, airborne=True, vehicle=vehicle)
+        assert not sim.crashed
+        t = np.arange(len(positions)) / RATE
+        wanted = np.array([circle.at(x).position for x in t])
+        error = np.linalg.norm(positions - wanted, axis=1)[t >= 5.0]
+        rmse[feed_forward] = np.sqrt(np.mean(error ** 2))
+    assert rmse[True] < rmse[False] / 3
 
 
 # ---------------------------------------------------------------- finite time

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from qt_common.conventions import euler_from_quaternion
+from qt_common.conventions import GRAVITY, euler_from_quaternion
 from qt_common.state import VehicleState
 from qt_common.vehicle import effectiveness_matrix, load_vehicle
 from qt_control.law import hover_reference
@@ -223,6 +223,25 @@ def test_update_refuses_bad_input_and_keeps_its_state():
     assert a.update(v, u).u_zeta == (0.0,) * 6
 
 
+def test_a_banked_level_flight_reads_no_vertical_disturbance():
+    """Given the vehicle level in height but banked 10 deg (a turn), holding z with the
+    thrust m g / cos(tilt), then the z estimate stays 0 with the vertical share of the thrust
+    as the z input (ERRATA, "UDE inputs"); the thesis's linearization (vertical = 1) reads the
+    extra thrust as a disturbance of -(1/cos - 1) g, which fed back would cancel it."""
+    tilt = math.radians(10.0)
+    thrust = VEHICLE.mass * GRAVITY / math.cos(tilt)
+    estimates = {}
+    for vertical in (math.cos(tilt), 1.0):
+        ude = UdeObserver(table_5_1(VEHICLE), DT)
+        for _ in range(int(round(3.0 / DT))):  # 10 T of the z filter
+            applied = applied_axis_inputs((thrust, 0.0, 0.0, 0.0), tilt, 0.0, 0.0,
+                                          VEHICLE.mass, vertical)
+            estimate = ude.update((0.0,) * 6, applied)
+        estimates[vertical] = estimate.disturbance[2]
+    assert estimates[math.cos(tilt)] == pytest.approx(0.0, abs=1e-9)
+    assert estimates[1.0] == pytest.approx(-(1 / math.cos(tilt) - 1) * GRAVITY, rel=1e-3)
+
+
 def test_tilt_mappings_are_inverse_and_follow_the_frame_signs():
     """Given the REP-103 chain signs x'' = +g theta, y'' = -g phi (heading frame), then a tilt
     toward world +x is a pitch at yaw 0 and a roll (phi > 0: toward body -y = world +x) at
@@ -241,12 +260,13 @@ Run = namedtuple('Run', 't position fault decision crashed')
 
 
 def fly(rotor=0, loe=0.0, t_fault=1.0, t_end=3.0, observer_on=True, noise=False,
-        assumed=None, supervisor=None, z0=1.5, payload=0.0):
+        assumed=None, supervisor=None, z0=1.5, payload=0.0, tilt_input='reference'):
     """Hover at (0, 0, z0) on the real plant; rotor ``rotor`` (1..4) at ``loe`` from t_fault
     (or, with ``payload`` [kg] > 0, that mass hung under rotor ``rotor``'s hub instead).
 
     ``assumed(t)`` -> the rotor effectiveness the allocator assumes (default ones); with a
-    ``supervisor`` its decisions are recorded (the loop does not obey them).
+    ``supervisor`` its decisions are recorded (the loop does not obey them). ``tilt_input``
+    as the observer node's parameter (reference: as the chapter-5 scenarios fly (5.3)).
     """
     sim = Quadrotor(VEHICLE, position=(0.0, 0.0, z0))
     sim.set_state(rotor_speeds=commanded_rotor_speeds(VEHICLE, (VEHICLE.hover_command,) * 4))
@@ -277,8 +297,8 @@ def fly(rotor=0, loe=0.0, t_fault=1.0, t_end=3.0, observer_on=True, noise=False,
         if supervisor is not None:
             decisions.append(supervisor.update(t, fault, state, reference))
         out = law.update(state, reference)
-        roll_ref, pitch_ref, _ = euler_from_quaternion(out.desired_quaternion)
-        _, _, yaw = euler_from_quaternion(state.quaternion)
+        roll, pitch, yaw = euler_from_quaternion(state.quaternion)
+        vertical = math.cos(roll) * math.cos(pitch)
         fb = estimate.feedback
         d_roll, d_pitch = tilt_to_attitude(fb[0], fb[1], yaw)
         wrench = np.array([out.thrust + fb[2],
@@ -289,8 +309,10 @@ def fly(rotor=0, loe=0.0, t_fault=1.0, t_end=3.0, observer_on=True, noise=False,
         matrix = effectiveness_matrix(VEHICLE, eff) * f_max  # command -> wrench, as assumed
         c = np.clip(np.linalg.solve(matrix, wrench), 0.0, 1.0)
         command = tuple(float(x) for x in c)
-        applied = applied_axis_inputs(matrix @ c, roll_ref + d_roll, pitch_ref + d_pitch, yaw,
-                                      VEHICLE.mass)
+        if tilt_input == 'reference':
+            roll_ref, pitch_ref, _ = euler_from_quaternion(out.desired_quaternion)
+            roll, pitch = roll_ref + d_roll, pitch_ref + d_pitch
+        applied = applied_axis_inputs(matrix @ c, roll, pitch, yaw, VEHICLE.mass, vertical)
         sim.step(DT / 2, command)
         sim.step(DT / 2, command)
         ts.append(t + DT)

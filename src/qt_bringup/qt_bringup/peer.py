@@ -29,8 +29,11 @@ RUNNER = os.path.join('tools', 'peer', 'rotorpy_circle.py')
 SCENARIO = 'peer_circle'
 WINDOW = (5.0, 20.0)  # [s] error window, both sides
 PEER_RATES = (100.0, 500.0)  # [Hz] RotorPy's default control rate and the stack's
-# Every registered law but ibvs, which flies over a target seen by the camera, not a path.
-OUR_LAWS = tuple(name for name in LAWS if name != 'ibvs')
+# (label, law, controller parameters): every registered law but ibvs, which flies over a target
+# seen by the camera, not a path, with its preset; and the options beyond the thesis.
+OUR_RUNS = tuple((name, name, {}) for name in LAWS if name != 'ibvs') + (
+    ('quaternion_backstepping_rate_ff', 'quaternion_backstepping',
+     {'quaternion_backstepping.rate_feed_forward': True}),)
 OBSERVER = {'observer': {'enabled': True, 'supervise': False},
             'allocator': {'mode': 'clip', 'use_observer': True}}
 
@@ -87,10 +90,12 @@ def window_errors(bag_dir):
     return np.linalg.norm(error[(t >= WINDOW[0]) & (t <= WINDOW[1])], axis=1)
 
 
-def our_circle(scenario, law, observer):
-    """One recorded lockstep run of ``law`` (with the UDE when ``observer``): rmse_m,
-    max_error_m, steps_per_s (simulated steps per wall second, START to finished)."""
-    nodes = dict(scenario['nodes'], controller=dict(scenario['nodes']['controller'], law=law))
+def our_circle(scenario, law, parameters, observer):
+    """One recorded lockstep run of ``law`` with the controller ``parameters`` (with the UDE
+    when ``observer``): rmse_m, max_error_m, steps_per_s (simulated steps per wall second, START
+    to finished)."""
+    nodes = dict(scenario['nodes'], controller=dict(scenario['nodes']['controller'], law=law,
+                                                    **parameters))
     if observer:
         nodes.update(OBSERVER)
     out = tempfile.mkdtemp(prefix=f'qt-bench-peer-{law}-')
@@ -116,16 +121,17 @@ def bench_peer_circle():
               'rotorpy': {f'se3_{rate:g}_hz': rotorpy_circle(root, python, rate, scenario)
                           for rate in PEER_RATES},
               'ours_500_hz': {}}
-    for law in OUR_LAWS:
+    for label, law, parameters in OUR_RUNS:
         for observer in (False, True):
-            print(f'[qt] peer_circle: {law}{" + UDE" if observer else ""}', file=sys.stderr,
+            print(f'[qt] peer_circle: {label}{" + UDE" if observer else ""}', file=sys.stderr,
                   flush=True)
-            result['ours_500_hz'][law + ('_ude' if observer else '')] = our_circle(
-                scenario, law, observer)
+            result['ours_500_hz'][label + ('_ude' if observer else '')] = our_circle(
+                scenario, law, parameters, observer)
     best = min(result['ours_500_hz'].items(), key=lambda item: item[1]['rmse_m'])
     peer = result['rotorpy'][f'se3_{PEER_RATES[0]:g}_hz']['rmse_m']
     result['best_of_ours'] = {'run': best[0], 'rmse_over_rotorpy_100_hz':
                               round(best[1]['rmse_m'] / peer, 3)}
-    qb = result['ours_500_hz']['quaternion_backstepping']['rmse_m']
-    result['quaternion_backstepping_over_rotorpy_100_hz'] = round(qb / peer, 3)
+    result['quaternion_backstepping_over_rotorpy_100_hz'] = {
+        label: round(result['ours_500_hz'][label]['rmse_m'] / peer, 3)
+        for label in ('quaternion_backstepping', 'quaternion_backstepping_rate_ff')}
     return result

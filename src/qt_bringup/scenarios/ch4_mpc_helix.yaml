@@ -39,7 +39,7 @@ nodes:
   plant: {}
   replanner: {}
   controller: {law: linear_feedback}
-  observer: {enabled: true, supervise: false}
+  observer: {enabled: true, tilt_input: reference, supervise: false}
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true

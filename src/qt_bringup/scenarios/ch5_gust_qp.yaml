@@ -26,7 +26,7 @@ nodes:
   plant: {}
   reference: {}
   controller: {law: linear_feedback, use_supervisor: true}
-  observer: {enabled: true}
+  observer: {enabled: true, tilt_input: reference}
   allocator: {mode: thesis_qp, use_observer: true}
 success:
   no_crash: true

@@ -23,7 +23,7 @@ nodes:
   plant: {}
   replanner: {initial_goal: [3.0, 0.0, 2.0]}
   controller: {law: linear_feedback, use_supervisor: true}
-  observer: {enabled: true}
+  observer: {enabled: true, tilt_input: reference}
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true

@@ -21,7 +21,7 @@ nodes:
   plant: {}
   reference: {}
   controller: {law: linear_feedback, use_supervisor: true}
-  observer: {enabled: true}
+  observer: {enabled: true, tilt_input: reference}
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true

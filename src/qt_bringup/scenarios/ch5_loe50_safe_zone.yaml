@@ -21,7 +21,7 @@ nodes:
   plant: {}
   reference: {}
   controller: {law: linear_feedback, use_supervisor: true}
-  observer: {enabled: true, safe_zone: [2.0, 0.0, 2.0]}
+  observer: {enabled: true, tilt_input: reference, safe_zone: [2.0, 0.0, 2.0]}
   allocator: {mode: wrench_qp, use_observer: true}
 success:
   no_crash: true

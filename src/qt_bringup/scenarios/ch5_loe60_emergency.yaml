@@ -25,7 +25,7 @@ nodes:
   plant: {}
   reference: {}
   controller: {law: linear_feedback, use_supervisor: true}
-  observer: {enabled: true}
+  observer: {enabled: true, tilt_input: reference}
   allocator: {mode: wrench_qp, use_observer: true}
 success:
   no_crash: true

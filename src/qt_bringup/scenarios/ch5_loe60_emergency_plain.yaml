@@ -21,7 +21,7 @@ nodes:
   plant: {}
   reference: {}
   controller: {law: linear_feedback, use_supervisor: true}
-  observer: {enabled: false, supervise: false}
+  observer: {enabled: false, tilt_input: reference, supervise: false}
   allocator: {mode: wrench_qp, use_observer: true}
 success:
   no_crash: {expect: fail, source: "section 5.3.1, Fig. 5.20: with u_n the vehicle crashes"}

@@ -21,7 +21,7 @@ nodes:
   plant: {}
   reference: {}
   controller: {law: linear_feedback}
-  observer: {enabled: true, supervise: false}
+  observer: {enabled: true, tilt_input: reference, supervise: false}
   allocator: {mode: clip, use_observer: true}
 success:
   no_crash: true

@@ -96,6 +96,8 @@
       k2: [0.022, 0.03, 0.04]         # [N m s/rad] K2 of (3.97); Table 3.5: 0.2 (normalized)
       max_tilt: 0.6981317007977318    # [rad] 40 deg, limit on the tilt of mu; added
       min_vertical_acceleration: 2.0  # [m/s^2] floor of U_z (ERRATA (2.56)-(2.59)); added
+      rate_feed_forward: false        # true: track q_d's rate from the reference's jerk;
+                                      # beyond the thesis (which regulates), added
     # Finite time with sliding modes, (3.101)-(3.122) corrected (ERRATA); Table 3.6 (t_bar =
     # 5 s). Kept: t_bar = 5 s, attitude kp (theta 50, phi 100, psi 100), alpha = 3, c = 0.0002.
     # Changed: attitude kd (2.5, 4, 4) -> (10, 14, 14) (the table's give zeta 0.18-0.2 with our

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import math
 
 from qt_common.conventions import GRAVITY, quaternion_from_rotation_matrix, rotation_matrix
+from qt_control.kinematics import body_rates, cross, dot, flat_rates, unit
 from qt_control.law import ControlOutput
 from qt_control.quaternion_backstepping import limit_thrust_direction
 
@@ -65,29 +66,11 @@ class GeometricGains:
                              f' must be in (0, g) [m/s^2]')
 
 
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _unit(a):
-    n = math.sqrt(_dot(a, a))
-    return (a[0] / n, a[1] / n, a[2] / n)
-
-
-def _columns(r):
-    """The columns of a 3 x 3 matrix given as rows."""
-    return tuple(tuple(r[i][j] for i in range(3)) for j in range(3))
-
-
 def desired_rotation(force, yaw):
     """R_d = [b1d b2d b3d] (rows) for the desired force ``force`` (world) and heading ``yaw``."""
-    b3 = _unit(force)
-    b2 = _unit(_cross(b3, (math.cos(yaw), math.sin(yaw), 0.0)))
-    b1 = _cross(b2, b3)
+    b3 = unit(force)
+    b2 = unit(cross(b3, (math.cos(yaw), math.sin(yaw), 0.0)))
+    b1 = cross(b2, b3)
     return tuple((b1[i], b2[i], b3[i]) for i in range(3))
 
 
@@ -96,17 +79,6 @@ def attitude_error(r_d, r):
     # (R_d^T R)_ij = sum_k R_d[k][i] R[k][j]
     a = [[sum(r_d[k][i] * r[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
     return (0.5 * (a[2][1] - a[1][2]), 0.5 * (a[0][2] - a[2][0]), 0.5 * (a[1][0] - a[0][1]))
-
-
-def desired_rates(r_d, force, jerk, yaw_rate, mass):
-    """W_d [rad/s] in the desired body frame from the reference's jerk and yaw rate (module
-    docstring): the rate at which b3d = F/|F| turns when F moves by m j_d."""
-    b1, b2, b3 = _columns(r_d)
-    norm = math.sqrt(_dot(force, force))
-    d_force = tuple(mass * j for j in jerk)
-    along = _dot(b3, d_force)
-    d_b3 = tuple((d - along * b) / norm for d, b in zip(d_force, b3))
-    return (-_dot(b2, d_b3), _dot(b1, d_b3), yaw_rate * b3[2])
 
 
 class GeometricControl:
@@ -149,23 +121,21 @@ class GeometricControl:
         force = self.desired_force(state, reference)
         r = rotation_matrix(state.quaternion)
         r_d = desired_rotation(force, reference.yaw)
-        w_d = desired_rates(r_d, force, reference.jerk, reference.yaw_rate, self.mass)
-        # R^T R_d W_d: the desired rates in the body frame
-        w_d_body = tuple(sum(r[k][i] * sum(r_d[k][j] * w_d[j] for j in range(3))
-                             for k in range(3)) for i in range(3))
+        w_d_body = body_rates(r, r_d, flat_rates(r_d, force, reference.jerk,
+                                                 reference.yaw_rate, self.mass))
         e_r = attitude_error(r_d, r)
         w = state.angular_velocity
         e_w = tuple(a - b for a, b in zip(w, w_d_body))
         j = self.inertia
         jw = (j[0] * w[0], j[1] * w[1], j[2] * w[2])
-        gyro = _cross(w, jw)
-        hat_w_wd = _cross(w, w_d_body)
+        gyro = cross(w, jw)
+        hat_w_wd = cross(w, w_d_body)
         torque = tuple(-kr * er - kw * ew + g - ji * h
                        for kr, er, kw, ew, g, ji, h in zip(self.k_r, e_r, self.k_w, e_w, gyro,
                                                           j, hat_w_wd))
         thrust = max(0.0, force[0] * r[0][2] + force[1] * r[1][2] + force[2] * r[2][2])
         q_d = quaternion_from_rotation_matrix(r_d)
-        if self.previous is not None and _dot(q_d[1:], self.previous[1:]) + \
+        if self.previous is not None and dot(q_d[1:], self.previous[1:]) + \
                 q_d[0] * self.previous[0] < 0:
             q_d = tuple(-c for c in q_d)
         self.previous = q_d

@@ -14,8 +14,12 @@ with the identity M^T(q_e) Z1 = sgn(q_e0) q_e of ERRATA, gives (3.92) and (3.97)
 
 with sgn(0) = +1. Along q' = +1/2 q (x) [0, Omega] (ERRATA (2.51)) and
 V_T = 1/2 Z1^T Z1 + 1/2 Z2^T J Z2 this gives dV_T/dt = -1/2 K1 |q_e|^2 - Z2^T K2 Z2 (3.98).
-The torque is invariant under q_d -> -q_d. The law regulates (the thesis's case, dq_d/dt -> 0
-in (3.86)): no desired-rate feed-forward. The printed (3.99) is *not* this law (wrong skew
+The torque is invariant under q_d -> -q_d. By default the law regulates (the thesis's case,
+dq_d/dt -> 0 in (3.86)): no desired-rate feed-forward. With ``rate_feed_forward`` (beyond the
+thesis, off in the preset) it tracks q_d's own rate Omega_d, taken from the reference's jerk as
+for the se3 law (:func:`qt_control.kinematics.flat_rates`): Omega_v = Omega_d - K1 sgn(q_e0) q_e,
+q_e moving with Omega - Omega_d; on a circle the attitude then no longer lags the turning thrust
+direction (docs/SCENARIOS.md, "Peer comparison"). The printed (3.99) is *not* this law (wrong skew
 rows, q in place of q_e, the damping sign, no J dOmega_v/dt); :func:`printed_torque_3_99`
 keeps it for the tests that show it fails.
 
@@ -48,6 +52,7 @@ from dataclasses import dataclass
 import math
 
 from qt_common.conventions import GRAVITY, quaternion_multiply, rotation_matrix
+from qt_control.kinematics import body_rates, flat_rates
 from qt_control.law import ControlOutput
 
 
@@ -71,6 +76,7 @@ class QuaternionBacksteppingGains:
     k2: tuple = (0.022, 0.030, 0.040)      # [N m s/rad] K2 of (3.97), adapted (Table 3.5: 0.2)
     max_tilt: float = math.radians(40.0)   # [rad] safety limit on the tilt of mu (added)
     min_vertical_acceleration: float = 2.0  # [m/s^2] safety floor of U_z (added)
+    rate_feed_forward: bool = False        # track q_d's rate from the reference's jerk (added)
 
     def check(self):
         for name in ('alpha1', 'alpha2', 'k1', 'k2'):
@@ -158,21 +164,26 @@ def attitude_error(q_d, q):
     return quaternion_multiply((q_d[0], -q_d[1], -q_d[2], -q_d[3]), q)
 
 
-def torque_3_97(q_e, rates, inertia, k1, k2):
+def torque_3_97(q_e, rates, inertia, k1, k2, rates_d=(0.0, 0.0, 0.0)):
     """tau [N m] of (3.97) as corrected in ERRATA (see the module docstring).
 
     ``q_e`` = q_d* (x) q, ``rates`` Omega [rad/s] in base_link, ``inertia`` (Jx, Jy, Jz)
-    [kg m^2], ``k1`` [1/s] and ``k2`` [N m s/rad] per axis.
+    [kg m^2], ``k1`` [1/s] and ``k2`` [N m s/rad] per axis. ``rates_d``: q_d's own rate in
+    base_link (beyond the thesis, which regulates: zero); the virtual rate (3.92) becomes
+    Omega_d - K1 sgn(q_e0) q_e and q_e moves with Omega - Omega_d (dOmega_d/dt taken as 0).
     """
     s = 1.0 if q_e[0] >= 0.0 else -1.0
     e0, ex, ey, ez = q_e
     p, q, r = rates
     jx, jy, jz = inertia
-    # Omega_v (3.92) and its derivative along dq_e/dt = 1/2 q_e (x) [0, Omega].
-    vx, vy, vz = -k1[0] * s * ex, -k1[1] * s * ey, -k1[2] * s * ez
-    hx = 0.5 * s * (e0 * p + ey * r - ez * q)
-    hy = 0.5 * s * (e0 * q + ez * p - ex * r)
-    hz = 0.5 * s * (e0 * r + ex * q - ey * p)
+    dp, dq, dr = p - rates_d[0], q - rates_d[1], r - rates_d[2]
+    # Omega_v (3.92) and its derivative along dq_e/dt = 1/2 q_e (x) [0, Omega - Omega_d].
+    vx = -k1[0] * s * ex + rates_d[0]
+    vy = -k1[1] * s * ey + rates_d[1]
+    vz = -k1[2] * s * ez + rates_d[2]
+    hx = 0.5 * s * (e0 * dp + ey * dr - ez * dq)
+    hy = 0.5 * s * (e0 * dq + ez * dp - ex * dr)
+    hz = 0.5 * s * (e0 * dr + ex * dq - ey * dp)
     return ((jz - jy) * q * r - jx * k1[0] * hx - k2[0] * (p - vx) - 0.5 * s * ex,
             (jx - jz) * r * p - jy * k1[1] * hy - k2[1] * (q - vy) - 0.5 * s * ey,
             (jy - jx) * p * q - jz * k1[2] * hz - k2[2] * (r - vz) - 0.5 * s * ez)
@@ -213,16 +224,24 @@ class QuaternionCascade:
     def reset(self):
         self.previous = None
 
-    def output(self, state, u, yaw):
-        """ControlOutput for the virtual input ``u`` [m/s^2] and desired heading ``yaw`` [rad]."""
+    def output(self, state, u, yaw, jerk=None, yaw_rate=0.0):
+        """ControlOutput for the virtual input ``u`` [m/s^2] and desired heading ``yaw`` [rad];
+        with ``jerk`` [m/s^3] (the reference's, rate_feed_forward) and ``yaw_rate`` [rad/s],
+        q_d's rate is fed forward (:func:`qt_control.kinematics.flat_rates`)."""
         g = self.gains
         u = limit_thrust_direction(u, g.max_tilt, g.min_vertical_acceleration)
         norm = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
         mu = (u[0] / norm, u[1] / norm, u[2] / norm)
         q_d = desired_quaternion_2_60(mu, yaw, self.previous)
         self.previous = q_d
+        rates_d = (0.0, 0.0, 0.0)
+        if jerk is not None:
+            r_d = rotation_matrix(q_d)
+            rates_d = body_rates(rotation_matrix(state.quaternion), r_d,
+                                 flat_rates(r_d, [self.mass * c for c in u], jerk, yaw_rate,
+                                            self.mass))
         tau = torque_3_97(attitude_error(q_d, state.quaternion), state.angular_velocity,
-                          self.inertia, g.k1, g.k2)
+                          self.inertia, g.k1, g.k2, rates_d)
         thrust = max(0.0, thrust_3_81(self.mass, u, state.quaternion))
         return ControlOutput(thrust, tau, q_d)
 
@@ -250,4 +269,6 @@ class QuaternionBackstepping:
 
     def update(self, state, reference):
         """u1 [N], tau [N m] and q_d for ``state`` (VehicleState) and ``reference`` (Reference)."""
-        return self.cascade.output(state, self.virtual_input(state, reference), reference.yaw)
+        jerk = reference.jerk if self.gains.rate_feed_forward else None
+        return self.cascade.output(state, self.virtual_input(state, reference), reference.yaw,
+                                   jerk, reference.yaw_rate)

@@ -33,7 +33,7 @@ axis   v (velocity-like)     applied input u (and so u_zeta)               b
 =====  ====================  ============================================  =================
 x      vx [m/s], map         virtual tilt to world +x [rad]: x'' = g u_x   g [m/s^2/rad]
 y      vy [m/s], map         virtual tilt to world +y [rad]: y'' = g u_y   g [m/s^2/rad]
-z      vz [m/s], map         thrust deviation u1 - m g [N] (u1 on body z)  1/m [1/kg]
+z      vz [m/s], map         vertical thrust u1 cos phi cos theta - m g    1/m [1/kg]
 roll   p [rad/s], base_link  tau_x [N m]                                   1/J_xx [1/kg m^2]
 pitch  q [rad/s], base_link  tau_y [N m]                                   1/J_yy
 yaw    r [rad/s], base_link  tau_z [N m]                                   1/J_zz
@@ -45,11 +45,17 @@ The world-frame virtual tilts map to the roll and pitch references of the REP-10
 (x'' = +g theta, y'' = -g phi in the heading frame, as :mod:`qt_control.linear_feedback`) at
 yaw psi by :func:`tilt_to_attitude`: theta = cos(psi) u_x + sin(psi) u_y,
 phi = sin(psi) u_x - cos(psi) u_y (use the heading the attitude loop acts in; in the emergency
-spin that is the measured yaw). The applied x, y inputs are the tilt references actually passed
-to the attitude loop (after any tilt limit), mapped back with :func:`attitude_to_tilt`; the
-attitude loop's lag, thrust changes and the tilt/acceleration nonlinearity are part of d. The z
-input ignores the tilt (cos phi cos theta ~ 1 at hover, the thesis's linearization); the loss
-is part of d. ``UdeEstimate.disturbance`` = -b u_zeta is the lumped disturbance as an
+spin that is the measured yaw). The applied x, y inputs are the tilts that drove the
+translation over the step, mapped with :func:`attitude_to_tilt`: by default (``TILT_INPUTS``
+'measured') the vehicle's measured attitude, so that d holds only what really pushes the
+vehicle (wind, drag, a payload) and the thrust/acceleration nonlinearity; with 'reference' the
+tilt references passed to the attitude loop (after any tilt limit), so that d also holds the
+attitude loop's lag behind them. The z input is the thrust's vertical part,
+u1 cos phi cos theta - m g with the measured attitude (the thesis's linearization takes
+cos phi cos theta = 1). Why (ERRATA, "UDE inputs"): a law that feeds the reference forward
+commands its attitude ahead of the realized one and its thrust above m g on purpose; an estimate
+taken against its commands reads that lead as a disturbance and cancels it (on RotorPy's circle
+the UDE made se3's error 8x larger and made the chapter-3 Euler laws crash). ``UdeEstimate.disturbance`` = -b u_zeta is the lumped disturbance as an
 acceleration: [m/s^2] on x, y, z (map) and [rad/s^2] on roll, pitch, yaw, the units of
 qt_msgs/DisturbanceEstimate.
 
@@ -71,6 +77,7 @@ import math
 from qt_common.conventions import GRAVITY
 
 AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+TILT_INPUTS = ('measured', 'reference')  # what the x/y models take as their applied input
 AXIS_COUNT = len(AXES)
 WRENCH_AXES = ('z', 'roll', 'pitch', 'yaw')  # the axes that add to u_R = [u1, tau_x, tau_y, tau_z]
 
@@ -241,18 +248,20 @@ def attitude_to_tilt(roll, pitch, yaw):
     return c * pitch + s * roll, s * pitch - c * roll
 
 
-def applied_axis_inputs(wrench, roll_ref, pitch_ref, yaw, mass):
+def applied_axis_inputs(wrench, roll, pitch, yaw, mass, vertical=1.0):
     """The six applied inputs in the module's axis units.
 
     ``wrench``: (u1 [N], tau_x, tau_y, tau_z [N m]) the motors were commanded to produce, as
     the allocator assumed it (its saturated command through the effectiveness matrix with the
-    effectiveness it assumed); ``roll_ref``, ``pitch_ref`` [rad]: the attitude references
-    actually passed to the attitude loop (x/y compensation included); ``yaw`` [rad]: the
-    heading of that loop; ``mass`` [kg]: the model's mass (hover thrust m g).
+    effectiveness it assumed); ``roll``, ``pitch`` [rad]: the attitude that drove the
+    translation (the measured one, or with tilt input 'reference' the references passed to the
+    attitude loop, x/y compensation included); ``yaw`` [rad]: the heading they are taken at;
+    ``mass`` [kg]: the model's mass (hover thrust m g); ``vertical``: cos phi cos theta of the
+    measured attitude, the share of u1 that is vertical (1: the thesis's linearization).
     """
-    tilt_x, tilt_y = attitude_to_tilt(roll_ref, pitch_ref, yaw)
+    tilt_x, tilt_y = attitude_to_tilt(roll, pitch, yaw)
     u1, tau_x, tau_y, tau_z = wrench
-    return (tilt_x, tilt_y, u1 - mass * GRAVITY, tau_x, tau_y, tau_z)
+    return (tilt_x, tilt_y, u1 * vertical - mass * GRAVITY, tau_x, tau_y, tau_z)
 
 
 def wrench_part(values):

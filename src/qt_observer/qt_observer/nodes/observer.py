@@ -9,10 +9,12 @@ waited for (the UDE only initializes its filters).
 
 Applied inputs of the UDE (qt_observer.ude's axis units): the wrench the allocator assumed,
 ``effectiveness_matrix(vehicle, eff) @ (command * max_rotor_thrust)`` with ``eff`` the rotor
-effectiveness this node's supervisor published at step k-1 (the one the allocator obeyed), and
-the roll/pitch references actually passed to the attitude loop: the nominal effort's
+effectiveness this node's supervisor published at step k-1 (the one the allocator obeyed); the
+vertical share cos phi cos theta of the attitude measured at t_{k-1} for z; for x/y the roll and
+pitch measured at t_{k-1} (``tilt_input`` measured, the default) or, with ``tilt_input``
+reference, the references actually passed to the attitude loop: the nominal effort's
 ``desired_attitude`` plus the x/y compensation this node added at step k-1 (when it was fed
-back), mapped to world tilts at the yaw measured at t_{k-1}.
+back); both mapped to world tilts at the yaw measured at t_{k-1} (qt_observer.ude).
 
 Outputs, every step, stamped t_k (all on the LOCKSTEP QoS):
 
@@ -46,7 +48,7 @@ zero; an error is logged (throttled) and counted.
 
 Parameters: ``vehicle``, ``control_rate`` [Hz], ``lockstep``, ``input_timeout`` [s],
 ``enabled`` (bool, may be changed at run time: read at every step), ``attitude_gain``
-[1/s^2], ``ude.<axis>`` = [b, T] per axis of qt_observer.ude.AXES (defaults table_5_1 of the
+[1/s^2], ``tilt_input`` (measured or reference, above), ``ude.<axis>`` = [b, T] per axis of qt_observer.ude.AXES (defaults table_5_1 of the
 vehicle), the supervisor's thresholds by their SupervisorParams names (``loe_threshold`` 0:
 the default 1 - 1/(T/W) - ``loe_margin`` for ``fault_rule`` loe_fit, 0.4 for thesis_5_15;
 ``safe_zone`` [] or [x, y, z] [m]), and the rotor
@@ -73,7 +75,7 @@ from qt_msgs.msg import (ControlEffort, DisturbanceEstimate, MotorCommand, Rotor
 from qt_observer import rotor_faults
 from qt_observer.rotor_faults import RotorFaultObserver, RotorFaultParams
 from qt_observer.supervisor import FAULT_RULES, Supervisor, SupervisorParams
-from qt_observer.ude import (AXES, AxisParams, UdeObserver, applied_axis_inputs,
+from qt_observer.ude import (AXES, TILT_INPUTS, AxisParams, UdeObserver, applied_axis_inputs,
                              axis_velocities, table_5_1, tilt_to_attitude, wrench_part)
 
 # Supervisor fields and their units, declared as parameters of the same name.
@@ -187,6 +189,10 @@ class Observer(LockstepNode, Node):
                                      'attitude loop proportional gain k_a converting the x/y '
                                      'tilt estimates to torque J k_a d_angle (linear_feedback '
                                      'roll_pitch[0])', '1/s^2', 0.0, 1e6)
+        self.tilt_input = declare(self, 'tilt_input', 'measured',
+                                  'what the UDE x/y models take as applied: the measured tilt '
+                                  '(measured) or the attitude loop\'s references (reference: '
+                                  'its lag then counts as disturbance)', choices=TILT_INPUTS)
         self.supervise = declare(self, 'supervise', True,
                                  'run the safe/emergency supervisor; false: always SAFE (no '
                                  'emergency reconfiguration, as with the plain controller)')
@@ -215,7 +221,7 @@ class Observer(LockstepNode, Node):
         # attitude-reference offset fed back and the yaw it was computed at.
         self.assumed_effectiveness = (1.0,) * MOTOR_COUNT
         self.applied_offset = (0.0, 0.0)
-        self.previous_yaw = 0.0
+        self.previous_attitude = (0.0, 0.0, 0.0)  # roll, pitch, yaw measured at t_{k-1}
         self.decision = None
         self.fault = self.faults.estimate
         self.invalid_steps = 0
@@ -270,7 +276,8 @@ class Observer(LockstepNode, Node):
         state = state_from_odometry(odom)
         if not is_finite_state(state):
             raise ValueError('odom has non-finite values')
-        _, _, yaw = euler_from_quaternion(state.quaternion)
+        attitude = euler_from_quaternion(state.quaternion)
+        yaw = attitude[2]
         v = axis_velocities(state)
         if command is None or nominal is None:
             missing = [n for n, m in (('motors/command', command), ('control/nominal', nominal))
@@ -279,7 +286,7 @@ class Observer(LockstepNode, Node):
                 # First step: the UDE only initializes its filters from v (no input used).
                 self.ude.update(v, (0.0,) * len(AXES))
                 self.started = True
-                self.previous_yaw = yaw
+                self.previous_attitude = attitude
                 self.decision = self.decide(stamp, state, reference)
                 return None, (0.0, 0.0)
             raise ValueError(f'no {" and ".join(missing)} of the step before')
@@ -293,16 +300,19 @@ class Observer(LockstepNode, Node):
             tuple(x / math.sqrt(sum(y * y for y in q)) for x in q))
         matrix = effectiveness_matrix(self.vehicle, self.assumed_effectiveness)
         wrench = matrix @ [x * self.f_max for x in c]
-        applied = applied_axis_inputs(
-            [float(w) for w in wrench], roll_ref + self.applied_offset[0],
-            pitch_ref + self.applied_offset[1], self.previous_yaw, self.vehicle.mass)
+        roll, pitch, previous_yaw = self.previous_attitude
+        if self.tilt_input == 'reference':
+            roll, pitch = roll_ref + self.applied_offset[0], pitch_ref + self.applied_offset[1]
+        vertical = math.cos(self.previous_attitude[0]) * math.cos(self.previous_attitude[1])
+        applied = applied_axis_inputs([float(w) for w in wrench], roll, pitch, previous_yaw,
+                                      self.vehicle.mass, vertical)
         estimate = self.ude.update(v, applied)  # raises ValueError on non-finite input
         self.started = True
         self.fault = self.faults.update(wrench_part(estimate.u_zeta), c,
                                         self.assumed_effectiveness)
         self.decision = self.decide(stamp, state, reference)
         self.assumed_effectiveness = tuple(float(e) for e in self.decision.rotor_effectiveness)
-        self.previous_yaw = yaw
+        self.previous_attitude = attitude
         if not (enabled and self.decision.compensation_enabled):
             return None, (0.0, 0.0)
         u = estimate.u_zeta
