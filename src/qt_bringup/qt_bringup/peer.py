@@ -131,6 +131,8 @@ def bench_peer_circle():
     peer = result['rotorpy'][f'se3_{PEER_RATES[0]:g}_hz']['rmse_m']
     result['best_of_ours'] = {'run': best[0], 'rmse_over_rotorpy_100_hz':
                               round(best[1]['rmse_m'] / peer, 3)}
+    from qt_bringup.benchmarks import machine_context  # here: benchmarks imports this module
+    result['context'] = machine_context()
     result['quaternion_backstepping_over_rotorpy_100_hz'] = {
         label: round(result['ours_500_hz'][label]['rmse_m'] / peer, 3)
         for label in ('quaternion_backstepping', 'quaternion_backstepping_rate_ff')}
