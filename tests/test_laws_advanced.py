@@ -488,6 +488,33 @@ def test_with_its_rate_fed_forward_the_quaternion_law_leaves_only_the_gyroscopic
         for g, j, k1, k2, w in zip(gyro, VEHICLE.inertia, gains.k1, gains.k2, rates)))
 
 
+def test_the_quaternion_laws_attitude_follows_the_vehicles_inertia():
+    """Given the same preset on the AR.Drone and on a vehicle with other inertias, and the same
+    attitude error and rates, each torque is in the ratio of the inertias: the same angular
+    acceleration, so the attitude loop keeps its poles on any vehicle (gains from the vehicle);
+    on the AR.Drone the torque is (3.97) with Table 3.5's adapted gains, unscaled."""
+    other = dataclasses.replace(VEHICLE, inertia=(3.65e-3, 3.68e-3, 7.03e-3))
+    state = state_at(angles=(0.05, -0.03, 0.2), rates=(0.4, -0.1, 0.3))
+    reference = hover_reference((0.0, 0.0, 1.0))
+    base = QuaternionBackstepping(VEHICLE).update(state, reference)
+    scaled = QuaternionBackstepping(other).update(state, reference)
+    gains = QuaternionBacksteppingGains()
+    unscaled = torque_3_97(attitude_error(base.desired_quaternion, state.quaternion),
+                           state.angular_velocity, VEHICLE.inertia, gains.k1, gains.k2)
+    assert base.torque == unscaled
+    p, q, r = state.angular_velocity
+    for axis, (j1, j2) in enumerate(zip(VEHICLE.inertia, other.inertia)):
+        # without the gyroscopic terms, which the law cancels on each vehicle with its own J
+        gyro1 = ((VEHICLE.inertia[2] - VEHICLE.inertia[1]) * q * r,
+                 (VEHICLE.inertia[0] - VEHICLE.inertia[2]) * r * p,
+                 (VEHICLE.inertia[1] - VEHICLE.inertia[0]) * p * q)[axis]
+        gyro2 = ((other.inertia[2] - other.inertia[1]) * q * r,
+                 (other.inertia[0] - other.inertia[2]) * r * p,
+                 (other.inertia[1] - other.inertia[0]) * p * q)[axis]
+        assert (scaled.torque[axis] - gyro2) / j2 == pytest.approx(
+            (base.torque[axis] - gyro1) / j1, rel=1e-12)
+
+
 def test_the_rate_feed_forward_makes_the_quaternion_law_track_a_circle_closer():
     """Given the drag-free plant on the 1 m circle at 1 m/s with a fixed heading, when the
     quaternion law flies it with the reference's jerk, then with rate_feed_forward its error is

@@ -7,6 +7,7 @@ housekeeping runs a stock executor every 20 ms, whenever the node has waitables 
 with a publisher has rclpy's default QoS event handlers), which rebuilds a wait set of every
 entity for each callback.
 """
+import gc
 import time
 
 from rclpy import _rclpy_pybind11 as _rclpy
@@ -64,6 +65,7 @@ def frozen_spin_lean(node, idle=None, housekeeping_period=0.02, wait_timeout=0.0
     given, runs after each wake-up, for wall-clock timeouts. It returns when the context is
     shut down or ``stop.count`` (a ``node_main.StopRequest``) is non-zero.
     """
+    gc.unfreeze()  # the nodes' main freezes the start-up heap since; the yardstick did not
     context = node.context
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)

@@ -94,6 +94,8 @@
       alpha2: [0.8, 0.8, 0.8]         # [1] alpha_i2 of (3.80), Table 3.5
       k1: [30.0, 30.0, 10.0]          # [1/s] K1 of (3.92), Table 3.5 "L1"
       k2: [0.022, 0.03, 0.04]         # [N m s/rad] K2 of (3.97); Table 3.5: 0.2 (normalized)
+      tuned_inertia: [2.2376e-3, 2.9852e-3, 4.8037e-3]  # [kg m^2] K2 and (3.97)'s 1/2 are
+                                      # for this inertia (ardrone2); others scale by J / it
       max_tilt: 0.6981317007977318    # [rad] 40 deg, limit on the tilt of mu; added
       min_vertical_acceleration: 2.0  # [m/s^2] floor of U_z (ERRATA (2.56)-(2.59)); added
       rate_feed_forward: false        # true: track q_d's rate from the reference's jerk;

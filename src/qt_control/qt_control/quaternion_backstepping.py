@@ -43,7 +43,9 @@ Gains, thesis Table 3.5 (AR.Drone 2.0 in Fl-AIR), adapted to our plant (SI units
   90 1/s of damping on the AR.Drone's roll inertia (2.2e-3 kg m^2), three times the motors'
   30 ms lag; the table's numbers act on Fl-AIR's normalized torque. The adapted K2 place the
   small-angle roll/pitch poles of (3.97) at about -12.5 +- 10j (omega_n 16 rad/s, zeta 0.8),
-  yaw at omega_n 10 rad/s.
+  yaw at omega_n 10 rad/s. On another vehicle K2 and the 1/2 of (3.97) (both in N m, the only
+  terms not already multiplied by J) scale by J / ``tuned_inertia`` per axis, so that these
+  poles stay where they are on the AR.Drone (added; exactly today's gains on ardrone2).
 * Added safety limits (not in the thesis, inactive in its experiments): U_z >= 2 m/s^2 keeps
   mu away from the singular -e3 (ERRATA (2.56)-(2.59): require U_z > 0), and the tilt of mu is
   limited to 40 deg by scaling the horizontal part of U.
@@ -74,12 +76,15 @@ class QuaternionBacksteppingGains:
     alpha2: tuple = (0.8, 0.8, 0.8)        # [1] alpha_i2 of (3.80), Table 3.5
     k1: tuple = (30.0, 30.0, 10.0)         # [1/s] K1 of (3.92), Table 3.5 "L1"
     k2: tuple = (0.022, 0.030, 0.040)      # [N m s/rad] K2 of (3.97), adapted (Table 3.5: 0.2)
+    # [kg m^2] the inertia K2 and (3.97)'s 1/2 were set for (ardrone2's); another vehicle's
+    # scales both per axis by J / tuned_inertia, so its attitude poles stay (added)
+    tuned_inertia: tuple = (2.2376e-3, 2.9852e-3, 4.8037e-3)
     max_tilt: float = math.radians(40.0)   # [rad] safety limit on the tilt of mu (added)
     min_vertical_acceleration: float = 2.0  # [m/s^2] safety floor of U_z (added)
     rate_feed_forward: bool = False        # track q_d's rate from the reference's jerk (added)
 
     def check(self):
-        for name in ('alpha1', 'alpha2', 'k1', 'k2'):
+        for name in ('alpha1', 'alpha2', 'k1', 'k2', 'tuned_inertia'):
             _positive_triple(f'quaternion_backstepping {name}', getattr(self, name))
         if not (math.isfinite(self.max_tilt) and 0.0 < self.max_tilt < math.pi / 2):
             raise ValueError(f'max_tilt = {self.max_tilt} must be in (0, pi/2) [rad]')
@@ -164,13 +169,15 @@ def attitude_error(q_d, q):
     return quaternion_multiply((q_d[0], -q_d[1], -q_d[2], -q_d[3]), q)
 
 
-def torque_3_97(q_e, rates, inertia, k1, k2, rates_d=(0.0, 0.0, 0.0)):
+def torque_3_97(q_e, rates, inertia, k1, k2, rates_d=(0.0, 0.0, 0.0), weight=(0.5, 0.5, 0.5)):
     """tau [N m] of (3.97) as corrected in ERRATA (see the module docstring).
 
     ``q_e`` = q_d* (x) q, ``rates`` Omega [rad/s] in base_link, ``inertia`` (Jx, Jy, Jz)
     [kg m^2], ``k1`` [1/s] and ``k2`` [N m s/rad] per axis. ``rates_d``: q_d's own rate in
     base_link (beyond the thesis, which regulates: zero); the virtual rate (3.92) becomes
     Omega_d - K1 sgn(q_e0) q_e and q_e moves with Omega - Omega_d (dOmega_d/dt taken as 0).
+    ``weight`` [N m]: the coefficient of sgn(q_e0) q_e, 1/2 in (3.97) (the weight of
+    1/2 Z1^T Z1 in V_T; any positive weight keeps (3.98) negative).
     """
     s = 1.0 if q_e[0] >= 0.0 else -1.0
     e0, ex, ey, ez = q_e
@@ -184,9 +191,9 @@ def torque_3_97(q_e, rates, inertia, k1, k2, rates_d=(0.0, 0.0, 0.0)):
     hx = 0.5 * s * (e0 * dp + ey * dr - ez * dq)
     hy = 0.5 * s * (e0 * dq + ez * dp - ex * dr)
     hz = 0.5 * s * (e0 * dr + ex * dq - ey * dp)
-    return ((jz - jy) * q * r - jx * k1[0] * hx - k2[0] * (p - vx) - 0.5 * s * ex,
-            (jx - jz) * r * p - jy * k1[1] * hy - k2[1] * (q - vy) - 0.5 * s * ey,
-            (jy - jx) * p * q - jz * k1[2] * hz - k2[2] * (r - vz) - 0.5 * s * ez)
+    return ((jz - jy) * q * r - jx * k1[0] * hx - k2[0] * (p - vx) - weight[0] * s * ex,
+            (jx - jz) * r * p - jy * k1[1] * hy - k2[1] * (q - vy) - weight[1] * s * ey,
+            (jy - jx) * p * q - jz * k1[2] * hz - k2[2] * (r - vz) - weight[2] * s * ez)
 
 
 def printed_torque_3_99(q, q_e, rates, inertia, k1, k2):
@@ -218,6 +225,9 @@ class QuaternionCascade:
     def __init__(self, vehicle, gains):
         self.mass = vehicle.mass
         self.inertia = tuple(vehicle.inertia)
+        scale = [j / t for j, t in zip(self.inertia, gains.tuned_inertia)]  # 1.0 on ardrone2
+        self.k2 = tuple(k * c for k, c in zip(gains.k2, scale))
+        self.weight = tuple(0.5 * c for c in scale)
         self.gains = gains
         self.previous = None
 
@@ -241,7 +251,7 @@ class QuaternionCascade:
                                  flat_rates(r_d, [self.mass * c for c in u], jerk, yaw_rate,
                                             self.mass))
         tau = torque_3_97(attitude_error(q_d, state.quaternion), state.angular_velocity,
-                          self.inertia, g.k1, g.k2, rates_d)
+                          self.inertia, g.k1, self.k2, rates_d, self.weight)
         thrust = max(0.0, thrust_3_81(self.mass, u, state.quaternion))
         return ControlOutput(thrust, tau, q_d)
 
