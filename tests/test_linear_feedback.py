@@ -1,12 +1,16 @@
 """The linear state feedback (5.3): hover equilibrium, correcting signs, closed-loop stability."""
+import dataclasses
+
 import numpy as np
 import pytest
 
 from qt_common.conventions import GRAVITY
 from qt_common.vehicle import load_vehicle
-from qt_control.law import hover_reference
+from qt_control.law import Reference, hover_reference
 from qt_control.linear_feedback import LinearFeedback, LinearFeedbackGains, gain_matrix
+from qt_planner.paths import Circle
 from plant_loop import state_at
+from test_laws_advanced import fly
 
 VEHICLE = load_vehicle('ardrone2')
 
@@ -83,3 +87,41 @@ def test_closed_loop_is_stable(name):
 def test_gains_must_be_positive():
     with pytest.raises(ValueError, match='xy'):
         LinearFeedback(VEHICLE, LinearFeedbackGains(xy=(-1.0, 2.0)))
+
+
+def test_the_feed_forward_option_adds_the_references_acceleration_through_the_chain():
+    """Given the vehicle on a reference that accelerates (no error), (5.3) alone asks for
+    nothing beyond hover; with feed_forward (beyond the thesis) it asks for the tilt that gives
+    that acceleration, a = g theta along the heading, and m a_z more thrust; off, the law is
+    (5.3) exactly."""
+    state = state_at(position=(0.0, 0.0, 1.0))
+    reference = Reference((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.5, 0.0, 0.2), 0.0, 0.0)
+    plain = LinearFeedback(VEHICLE).update(state, reference)
+    assert plain.thrust == pytest.approx(VEHICLE.mass * GRAVITY)
+    forward = LinearFeedback(VEHICLE, dataclasses.replace(LinearFeedbackGains(),
+                                                          feed_forward=True))
+    out = forward.update(state, reference)
+    assert out.thrust == pytest.approx(VEHICLE.mass * (GRAVITY + 0.2))
+    ka = LinearFeedbackGains().roll_pitch[0]
+    assert out.torque[1] == pytest.approx(VEHICLE.inertia[1] * ka * 0.5 / GRAVITY)
+    assert out.torque[0] == pytest.approx(0.0) and plain.torque[1] == pytest.approx(0.0)
+
+
+def test_with_the_feed_forward_option_5_3_tracks_a_circle_closer():
+    """Given the drag-free plant on the 1 m circle at 1 m/s (fixed heading), when (5.3) flies
+    it with and without feed_forward, then with it the error is a tenth or less: (5.3) alone
+    lags any curved path by a/k (the tracking issue's finding, 56 cm on the peer circle)."""
+    vehicle = dataclasses.replace(VEHICLE, linear_drag=(0.0, 0.0, 0.0))
+    circle = Circle((0.0, 0.0, 1.0), 1.0, 1.0, yaw=0.0)
+    rmse = {}
+    for feed_forward in (False, True):
+        law = LinearFeedback(vehicle, dataclasses.replace(LinearFeedbackGains(),
+                                                          feed_forward=feed_forward))
+        sim, positions = fly(law, lambda t: Reference(*circle.at(t)), 12.0,
+                             position=circle.at(0.0).position, airborne=True, vehicle=vehicle)
+        assert not sim.crashed
+        t = np.arange(len(positions)) / 500.0
+        wanted = np.array([circle.at(x).position for x in t])
+        error = np.linalg.norm(positions - wanted, axis=1)[t >= 5.0]
+        rmse[feed_forward] = np.sqrt(np.mean(error ** 2))
+    assert rmse[True] < rmse[False] / 10

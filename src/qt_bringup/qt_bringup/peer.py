@@ -33,7 +33,8 @@ PEER_RATES = (100.0, 500.0)  # [Hz] RotorPy's default control rate and the stack
 # seen by the camera, not a path, with its preset; and the options beyond the thesis.
 OUR_RUNS = tuple((name, name, {}) for name in LAWS if name != 'ibvs') + (
     ('quaternion_backstepping_rate_ff', 'quaternion_backstepping',
-     {'quaternion_backstepping.rate_feed_forward': True}),)
+     {'quaternion_backstepping.rate_feed_forward': True}),
+    ('linear_feedback_feed_forward', 'linear_feedback', {'linear_feedback.feed_forward': True}))
 OBSERVER = {'observer': {'enabled': True, 'supervise': False},
             'allocator': {'mode': 'clip', 'use_observer': True}}
 

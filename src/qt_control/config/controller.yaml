@@ -24,6 +24,8 @@
       z: [4.0, 3.2]            # [1/s^2, 1/s] altitude
       roll_pitch: [64.0, 12.0] # [1/s^2, 1/s] attitude
       yaw: [9.0, 6.0]          # [1/s^2, 1/s] heading
+      feed_forward: false      # true: add the reference's acceleration and jerk through the
+                               # same chain (beyond (5.3), which has none)
     #
     # The chapter 3-4 laws. Each section is the law's gains dataclass (the node parameters
     # <law>.<field>, see make_law in qt_control/nodes/controller.py); the values equal the

@@ -25,6 +25,7 @@ class LinearFeedbackGains:
     z: tuple = (4.0, 3.2)
     roll_pitch: tuple = (64.0, 12.0)
     yaw: tuple = (9.0, 6.0)
+    feed_forward: bool = False  # add the reference's acceleration and jerk (beyond (5.3))
 
     def check(self):
         for name in ('xy', 'z', 'roll_pitch', 'yaw'):
@@ -70,6 +71,7 @@ class LinearFeedback:
 
     def __init__(self, vehicle, gains=LinearFeedbackGains()):
         self.mass = vehicle.mass
+        self.inertia = tuple(vehicle.inertia)
         self.gains = gains
         self.k = gain_matrix(vehicle.mass, vehicle.inertia, gains)
 
@@ -97,5 +99,25 @@ class LinearFeedback:
         kxy, dxy = self.gains.xy
         roll_ref = (kxy * e[1] + dxy * e[4]) / GRAVITY
         pitch_ref = -(kxy * e[0] + dxy * e[3]) / GRAVITY
+        if self.gains.feed_forward:
+            roll_ref, pitch_ref = self.add_feed_forward(u, reference, roll_ref, pitch_ref)
         desired = quaternion_from_euler(roll_ref, pitch_ref, reference.yaw)
         return ControlOutput(float(u[0]), (float(u[1]), float(u[2]), float(u[3])), desired)
+
+    def add_feed_forward(self, u, reference, roll_ref, pitch_ref):
+        """Add to ``u`` (in place) the reference's acceleration and jerk through the same
+        small-angle chain as the feedback (x'' = g theta, y'' = -g phi in the reference heading's
+        frame, z'' = (u1 - m g)/m); returns the attitude references with their share."""
+        c, s = math.cos(reference.yaw), math.sin(reference.yaw)
+        ax, ay, az = reference.acceleration
+        jx_, jy_, _ = reference.jerk
+        pitch_ff = (c * ax + s * ay) / GRAVITY
+        roll_ff = -(-s * ax + c * ay) / GRAVITY
+        pitch_rate_ff = (c * jx_ + s * jy_) / GRAVITY
+        roll_rate_ff = -(-s * jx_ + c * jy_) / GRAVITY
+        ka, da = self.gains.roll_pitch
+        jx, jy, _ = self.inertia
+        u[0] += self.mass * az
+        u[1] += jx * (ka * roll_ff + da * roll_rate_ff)
+        u[2] += jy * (ka * pitch_ff + da * pitch_rate_ff)
+        return roll_ref + roll_ff, pitch_ref + pitch_ff
