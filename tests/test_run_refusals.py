@@ -48,6 +48,12 @@ CASES = {
               'controller.use_supervisor is false while the observer supervises'),
     'priority_lockstep': ([], ['--priority', '20'], 'with --realtime or --strict-realtime only'),
     'priority_range': ([], ['--realtime', '--priority', '100'], '--priority 100: the SCHED_FIFO'),
+    'preset_field': ({'preset': 'thesys'}, [], "preset 'thesys' is unknown; presets: tuned, "
+                                               "thesis"),
+    'preset_option': ([], ['--preset', 'printed'], "preset 'printed' is unknown; presets: "),
+    'preset_refused_by_the_law': ([], ['--preset', 'thesis', '--set',
+                                       'controller.law=nested_saturation'],
+                                  'violate a >= 2b >= 4c >= 8d of (3.15)-(3.19)'),
 }
 
 

@@ -1,13 +1,15 @@
-"""Every node stops cleanly after SIGINT, also with both cores busy (opt-in: 20 flights); what
-killed nodes leave in shared memory is removed."""
+"""Every node stops cleanly after SIGINT, also while it starts and with both cores busy
+(opt-in: 20 flights); what killed nodes leave in shared memory is removed."""
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
-from conftest import qt_run
+from conftest import ROOT, pids_with, qt_run
 
 RUNS = 20
 
@@ -32,6 +34,30 @@ def test_twenty_short_runs_under_load_all_stop_cleanly(tmp_path):
             process.kill()
             process.wait()
     assert [s for s in stops if s[1]] == []
+
+
+def test_a_run_interrupted_while_its_nodes_start_stops_each_of_them_cleanly(tmp_path):
+    """Given a run whose nodes have just been started (still importing), when it is
+    interrupted (SIGINT: Ctrl-C, or a sweep that stops), then every node takes the stop once
+    its handlers are in place: the run exits 130, no node was killed or exited non-zero.
+    (Before, a node cut short in an import exited -2, or the import swallowed the signal and
+    the node flew on until the bring-up killed it 10 s later.)"""
+    out = tmp_path / 'run'
+    environment = dict(os.environ)
+    environment.pop('ROS_DOMAIN_ID', None)  # a domain of its own, as qt_runs
+    command = [sys.executable, '-m', 'qt_bringup.cli', 'run', 'hover', '--out', str(out)]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          cwd=ROOT, env=environment) as run:
+        deadline = time.monotonic() + 120
+        while not pids_with(str(out / 'params')):  # a node's --params-file
+            assert run.poll() is None and time.monotonic() < deadline, run.stderr.read()
+            time.sleep(0.002)
+        run.send_signal(signal.SIGINT)
+        _, stderr = run.communicate(timeout=300)
+    assert run.returncode == 130, stderr[-3000:]
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['outcome'] == 'interrupted'
+    assert [p for p in summary['problems'] if 'stop' in p] == [], summary['problems']
 
 
 def test_the_sweep_removes_only_abandoned_shared_memory_segments(tmp_path):

@@ -13,6 +13,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/scenarios', glob('scenarios/*.yaml')),
+        ('share/' + package_name + '/presets', glob('presets/*.yaml')),
         ('share/' + package_name + '/sweeps', glob('sweeps/*.yaml')),
     ],
     install_requires=['setuptools'],

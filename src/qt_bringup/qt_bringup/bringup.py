@@ -29,7 +29,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from qt_common import qos
 from qt_common.lockstep import LOCKSTEP_BROKEN
-from qt_common.node_main import DEADLOCKED, DELIVERED, DUMP_SIGNAL
+from qt_common.node_main import DEADLOCKED, DELIVERED, DUMP_SIGNAL, STOP_SIGNALS
 from qt_common.shared_memory import remove_segments
 from qt_msgs.msg import SimEvent, SimStatus
 from qt_bringup.bag_recover import recover
@@ -108,9 +108,17 @@ class NodeProcess:
         for path in param_files:
             command += ['--params-file', path]
         self.log = open(self.log_path, 'w', encoding='utf-8')
-        self.process = subprocess.Popen(command, stdout=self.log, stderr=subprocess.STDOUT,
-                                        stdin=subprocess.DEVNULL, env=env,
-                                        start_new_session=True)
+        # The node starts with SIGINT and SIGTERM blocked (a child inherits the mask) and
+        # unblocks them once its handlers are in place (node_main.StopRequest): a stop asked
+        # for while it still imports waits for it, instead of killing it half way (status -2)
+        # or being swallowed by an import (the node then flew on until killed).
+        unblocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            self.process = subprocess.Popen(command, stdout=self.log, stderr=subprocess.STDOUT,
+                                            stdin=subprocess.DEVNULL, env=env,
+                                            start_new_session=True)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)
         self.interrupted = False
 
     def poll(self):

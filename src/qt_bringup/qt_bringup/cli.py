@@ -2,8 +2,8 @@
 
   demo                  the headline scenario, recorded, with a short report
   test [PYTEST ARGS]    the test suite
-  run SCENARIO [--seed N] [--out DIR] [--realtime | --strict-realtime [--priority P]]
-               [--set NODE.PARAM=VALUE ...]
+  run SCENARIO [--seed N] [--preset NAME] [--out DIR]
+               [--realtime | --strict-realtime [--priority P]] [--set NODE.PARAM=VALUE ...]
   scenarios             the scenario library: what each flies and the outcome it states
   sweep SPEC [--out DIR] [--workers N | --engine dask --scheduler ADDRESS]
                         fly a scenario over a grid of values (docs/SWEEPS.md); resumable
@@ -25,7 +25,8 @@ import sys
 
 from qt_bringup.criteria import describe
 from qt_bringup.domains import DomainError
-from qt_bringup.scenario import ScenarioError, library, load_scenario
+from qt_bringup.scenario import (DEFAULT_PRESET, ScenarioError, library, load_scenario,
+                                 preset_parameters)
 from qt_bringup.scheduling import FLIGHT_PRIORITY, MAX_PRIORITY
 
 ROOT = os.environ.get('QT_ROOT') or os.getcwd()
@@ -50,7 +51,10 @@ def default_out_dir(name):
 
 def report_lines(summary):
     """A short human-readable report of a run summary."""
-    lines = [f"scenario {summary['scenario']} (seed {summary['seed']}): {summary['outcome']}",
+    preset = summary.get('preset', DEFAULT_PRESET)
+    preset = '' if preset == DEFAULT_PRESET else f', preset {preset}'
+    lines = [f"scenario {summary['scenario']} (seed {summary['seed']}{preset}): "
+             f"{summary['outcome']}",
              f"  bag: {summary['bag']}"]
     for key, label in (('simulated_time', 'simulated time [s]'), ('wall_time', 'wall time [s]'),
                        ('crashed', 'crashed'), ('final_position_error', 'final position error [m]'),
@@ -86,6 +90,9 @@ def run_scenario(args):
     scenario = load_scenario(args.scenario)
     if args.seed is not None:
         scenario['seed'] = args.seed
+    if args.preset is not None:
+        preset_parameters(args.preset)  # refuses an unknown name
+        scenario['preset'] = args.preset
     from qt_bringup.run_parameters import check_parameters, run_parameters
     overrides = parse_overrides(args.set or [])
     if args.out and os.path.exists(os.path.join(args.out, 'bag')):
@@ -196,6 +203,8 @@ def main(argv=None):
     run = sub.add_parser('run', help='run a scenario')
     run.add_argument('scenario', help='a name from `qt scenarios` or a path to a scenario file')
     run.add_argument('--seed', type=int, help="override the scenario's seed")
+    run.add_argument('--preset', help="parameter preset (the scenario's preset field): tuned "
+                                      '(the defaults) or thesis (the tables as printed)')
     run.add_argument('--out', help='run directory (default bags/<scenario>-<time>)')
     run.add_argument('--realtime', action='store_true',
                      help='step on the wall clock instead of lockstep')
@@ -268,6 +277,9 @@ def main(argv=None):
     except (ScenarioError, ValueError, DomainError) as error:
         print(f'qt {args.command}: {error}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # before a run's own handlers are in place (its checks)
+        print(f'qt {args.command}: interrupted', file=sys.stderr)
+        return 130
     return 0
 
 

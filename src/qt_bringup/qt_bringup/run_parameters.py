@@ -15,6 +15,7 @@ from importlib.metadata import entry_points
 
 import rclpy
 import yaml
+from rclpy.signals import SignalHandlerOptions
 from ament_index_python.packages import get_package_share_directory
 
 from qt_bringup.scenario import NODES, ScenarioError, node_parameters
@@ -88,30 +89,42 @@ def check_graph(values):
             'true, or observer.supervise: false')
 
 
+@contextlib.contextmanager
+def built_node(node, params, directory):
+    """Node ``node`` built in this process (discovery off) from its package defaults and
+    ``params`` (files written into ``directory``), destroyed on exit; its constructor's
+    exceptions pass through."""
+    arguments = ['--ros-args', '--log-level', 'fatal']
+    for path in parameter_files(node, params, directory):
+        arguments += ['--params-file', path]
+    with _discovery_off():
+        # rclpy's signal handlers would turn a Ctrl-C into a node that "failed to start"
+        rclpy.init(args=arguments, signal_handler_options=SignalHandlerOptions.NO)
+        built = None
+        try:
+            built = node_class(node)()
+            yield built
+        finally:
+            if built is not None:
+                built.destroy_node()
+            rclpy.try_shutdown()
+
+
 def check_parameters(parameters):
     """ScenarioError naming the node, the parameter and what it accepts, for the first value
     a node of the run refuses or parameter it does not declare; then :func:`check_graph`."""
     from qt_common.params import check_overrides
     values = {}
-    with tempfile.TemporaryDirectory(prefix='qt-check-') as directory, _discovery_off():
+    with tempfile.TemporaryDirectory(prefix='qt-check-') as directory:
         for node, params in parameters.items():
-            cls = node_class(node)
-            arguments = ['--ros-args', '--log-level', 'fatal']
-            for path in parameter_files(node, params, directory):
-                arguments += ['--params-file', path]
-            rclpy.init(args=arguments)
-            built = None
+            node_class(node)  # a missing executable is named as such
             try:
-                built = cls()
-                check_overrides(built)
-                values.update({(node, name): built.get_parameter(name).value
-                               for owner, name in GRAPH_PARAMETERS if owner == node})
+                with built_node(node, params, directory) as built:
+                    check_overrides(built)
+                    values.update({(node, name): built.get_parameter(name).value
+                                   for owner, name in GRAPH_PARAMETERS if owner == node})
             except Exception as error:  # noqa: BLE001 - ParameterError, or a node's own bug
                 message = str(error) if type(error).__name__ == 'ParameterError' else \
                     f'{node} failed to start: {type(error).__name__}: {error}'
                 raise ScenarioError(message) from None
-            finally:
-                if built is not None:
-                    built.destroy_node()
-                rclpy.try_shutdown()
     check_graph(values)

@@ -21,9 +21,10 @@ NODES = {
     'tracker': ('qt_vision', 'tracker'),
     'replanner': ('qt_planner', 'replanner'),
 }
-FIELDS = {'description', 'duration', 'seed', 'vehicle', 'control_rate', 'initial_state',
-          'setpoints', 'path', 'events', 'target', 'wind', 'sensors', 'geofence', 'nodes',
-          'success'}
+FIELDS = {'description', 'duration', 'seed', 'vehicle', 'preset', 'control_rate',
+          'initial_state', 'setpoints', 'path', 'events', 'target', 'wind', 'sensors', 'geofence',
+          'nodes', 'success'}
+DEFAULT_PRESET = 'tuned'  # the nodes' own defaults; other presets are files in presets_dir()
 GEOFENCE_FIELDS = {'box', 'margin'}
 
 
@@ -39,6 +40,47 @@ def library():
     """{name: checked scenario} of the scenarios in the library."""
     names = sorted(f[:-5] for f in os.listdir(library_dir()) if f.endswith('.yaml'))
     return {name: load_scenario(name) for name in names}
+
+
+def presets_dir():
+    return os.path.join(get_package_share_directory('qt_bringup'), 'presets')
+
+
+def preset_names():
+    return [DEFAULT_PRESET] + sorted(f[:-5] for f in os.listdir(presets_dir())
+                                     if f.endswith('.yaml'))
+
+
+def preset_parameters(name):
+    """{node: {parameter: value}} of the preset called ``name`` (a ROS parameter file whose
+    sections name nodes, ``/**/controller``; nested names joined with dots); {} for the
+    default."""
+    if name not in preset_names():
+        raise ScenarioError(f'preset {name!r} is unknown; presets: {", ".join(preset_names())}')
+    if name == DEFAULT_PRESET:
+        return {}
+    path = os.path.join(presets_dir(), f'{name}.yaml')
+    with open(path, encoding='utf-8') as stream:
+        data = yaml.safe_load(stream) or {}
+    parameters = {}
+    for section, body in data.items():
+        node = section.rpartition('/')[2]
+        if node not in NODES or not isinstance(body, dict) or set(body) != {'ros__parameters'}:
+            raise ScenarioError(f'{path}: section {section!r} must be /**/NODE with '
+                                f'ros__parameters, NODE one of {sorted(NODES)}')
+        parameters[node] = _dotted(body['ros__parameters'])
+    return parameters
+
+
+def _dotted(tree, prefix=''):
+    """{'a.b': value} from {'a': {'b': value}}, as ROS reads a parameter file."""
+    flat = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            flat.update(_dotted(value, f'{prefix}{key}.'))
+        else:
+            flat[f'{prefix}{key}'] = value
+    return flat
 
 
 def scenario_path(name_or_path):
@@ -79,6 +121,7 @@ def load_scenario(name_or_path):
             'duration': float(_number(data, 'duration', 10.0, 0.01, 1e5)),
             'seed': int(_number(data, 'seed', 0, 0, 2 ** 31 - 1)),
             'vehicle': str(data.get('vehicle', 'ardrone2')),
+            'preset': str(data.get('preset', DEFAULT_PRESET)),
             'control_rate': float(_number(data, 'control_rate', 500.0, 10.0, 2000.0)),
             'initial_state': dict(data.get('initial_state') or {}),
             'setpoints': [list(map(float, row)) for row in data.get('setpoints') or []],
@@ -100,6 +143,9 @@ def load_scenario(name_or_path):
     for node in scenario['nodes']:
         if node not in NODES:
             raise ScenarioError(f'{path}: unknown node {node!r}; nodes: {sorted(NODES)}')
+    if scenario['preset'] not in preset_names():
+        raise ScenarioError(f'{path}: preset {scenario["preset"]!r} is unknown; presets: '
+                            f'{", ".join(preset_names())}')
     try:
         scenario['success'] = check_success(scenario['success'])
     except CriteriaError as error:
@@ -111,7 +157,8 @@ def load_scenario(name_or_path):
 
 def node_parameters(scenario, realtime=False):
     """{node: {parameter: value}} for every node the scenario starts: what the scenario's
-    fields mean for each node, then the node's section under ``nodes:``."""
+    fields mean for each node, then its preset's values, then the node's section under
+    ``nodes:``."""
     vehicle, rate = scenario['vehicle'], scenario['control_rate']
     lockstep = not realtime
     initial = scenario['initial_state']
@@ -142,9 +189,11 @@ def node_parameters(scenario, realtime=False):
         generated['observer']['geofence'] = box
         if 'margin' in fence:
             generated['observer']['geofence_margin'] = fence['margin']
+    preset = preset_parameters(scenario.get('preset', DEFAULT_PRESET))
     parameters = {}
     for node, overrides in scenario['nodes'].items():
         params = dict(generated[node])
+        params.update(preset.get(node, {}))
         params.update(overrides or {})
         parameters[node] = params
     return parameters

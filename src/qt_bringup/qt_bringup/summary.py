@@ -4,6 +4,7 @@ import math
 import numpy as np
 
 from qt_bringup import criteria
+from qt_bringup.scenario import DEFAULT_PRESET
 from qt_bringup.bag_reader import (position_errors, read_for_summary, stamps, state_messages,
                                    tilts_deg)
 from qt_common.conventions import stamp_to_ns
@@ -160,6 +161,7 @@ def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None,
     section, and what it did not keep up with under ``warnings`` (problems with
     ``strict_realtime``), after the bring-up's own ``warnings``."""
     summary = {'scenario': scenario['name'], 'seed': scenario['seed'],
+               'preset': scenario.get('preset', DEFAULT_PRESET),
                'duration': scenario['duration'], 'bag': bag_dir,
                'wall_time': _round(wall_time, 2), 'problems': list(problems),
                'warnings': list(warnings)}

@@ -22,6 +22,7 @@ FLUSH_TIMEOUT = 5.0  # [s] wall time a stopping node waits for its messages to b
 
 
 DUMP_SIGNAL = signal.SIGUSR1  # makes a node write every thread's Python stack to its log
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}  # a node stops cleanly on either
 # A stopping node's log line once every subscriber has what it published: its run lost nothing
 # should it be killed after it (end_if_stuck; the bring-up's unclean_stop).
 DELIVERED = 'every published message acknowledged'
@@ -60,12 +61,14 @@ class StopRequest:
     """
 
     def __init__(self):
-        """Install the handlers."""
+        """Install the handlers, then take the signals: the bring-up starts a node with them
+        blocked, so one sent during start-up is pending until here and counts."""
         self.count = 0
         self.first_at = None  # monotonic time [s] of the first signal
-        for number in (signal.SIGINT, signal.SIGTERM):
+        for number in STOP_SIGNALS:
             signal.signal(number, self._handle)
         faulthandler.register(DUMP_SIGNAL, all_threads=True)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
     def _handle(self, number, frame):
         """Signal handler."""

@@ -128,11 +128,12 @@
       retarget_distance: 0.1          # [m] target move that restarts x_c; added
       min_vertical_acceleration: 2.0  # [m/s^2] floor of T_z; added
     # IBVS, (4.29) with the ERRATA fix; Table 4.2 alpha1 = 0.8, alpha2 = 0.1, swapped to the
-    # Table 3.5 values of the law (3.80) that (4.29) is built on: as printed U = -2 e' - 9 e
-    # (omega_n 3 rad/s, zeta 0.33) tilts the vehicle 30 deg from a 0.5 m offset and the target
-    # leaves the camera's view. The attitude gains (a nested dataclass, no parameters) are the
-    # quaternion_backstepping defaults. Added: attitude_compensation (the level form of the
-    # ERRATA fix is unstable on our plant, see qt_control/ibvs.py), track_timeout.
+    # Table 3.5 values of the law (3.80) that (4.29) is built on, for a 30 deg tilt and a lost
+    # target expected from the printed ones that the graph does not show (qt_control/ibvs.py,
+    # --preset thesis in docs/SCENARIOS.md). The attitude gains (a nested dataclass, no
+    # parameters) are the quaternion_backstepping defaults. Added: attitude_compensation (the
+    # level form of the ERRATA fix is unstable on our plant, see qt_control/ibvs.py),
+    # track_timeout.
     ibvs:
       alpha1: [0.1, 0.1, 0.1]         # [1] Table 4.2's alpha2 (Table 3.5's alpha1)
       alpha2: [0.8, 0.8, 0.8]         # [1] Table 4.2's alpha1 (Table 3.5's alpha2)

@@ -35,10 +35,12 @@ the centre of mass, and body <- optical rotation R_bc = R_BODY_OPTICAL =
 -body z); the AGV's chessboard top is 0.10 m above the floor.
 
 Gains, thesis Table 4.2: alpha1 = 0.8, alpha2 = 0.1 -> swapped to alpha1 = 0.1, alpha2 = 0.8,
-the values of Table 3.5 for the law (3.80) that (4.29) is built on. With the printed ones
-U = -2 e' - 9 e (omega_n 3 rad/s, zeta 0.33) tilts the vehicle 30 deg from a 0.5 m offset
-and the target leaves the camera's 50 deg vertical field of view; swapped, U = -2 e' - 1.125 e
-(omega_n 1.06 rad/s, zeta 0.94) keeps it in view. The attitude gains are those of
+the values of Table 3.5 for the law (3.80) that (4.29) is built on (omega_n 1.06 rad/s, zeta
+0.94). The swap was made because the printed ones (omega_n 3 rad/s, zeta 0.33) were expected
+to tilt the vehicle 30 deg from a 0.5 m offset and lose the target; flown in the graph
+(`--preset thesis`, docs/SCENARIOS.md) they do not: 13.7 deg, the target in 99 % of the
+frames, and the AGV tracked 3-4x closer. The default stays until the chapter-4 scenarios are
+re-verified with them. The attitude gains are those of
 :class:`qt_control.quaternion_backstepping.QuaternionBacksteppingGains`.
 """
 from collections import namedtuple
