@@ -1,22 +1,57 @@
-"""Bag replay: a committed fixture bag played into a fresh controller gives the recorded output."""
-import os
+"""Bag replay (`qt replay`, qt_bringup.replay): each committed fixture's recorded inputs played
+into a fresh process of each of its nodes give the recorded output, byte for byte; a changed
+gain shows where and by how much it departs (bags/fixtures/README.md)."""
+import subprocess
+import sys
 
-from conftest import ROOT, installed
-from qt_bringup.bag_reader import read_raw
-from qt_bringup.replay import replay
+import pytest
 
-FIXTURE = os.path.join(ROOT, 'bags', 'fixtures', 'hover_short')
+from conftest import ROOT
+from qt_bringup.fixtures import load_fixtures
+from qt_bringup.replay import differences, replay
+
+FIXTURES = load_fixtures(ROOT)
+CASES = [(name, node) for name, spec in FIXTURES.items() for node in spec['replay']]
 
 
-def test_controller_replays_to_the_recorded_bytes():
-    """Given the recorded odom and reference of a take-off, when they are played into a new
-    controller process, then it publishes exactly the recorded control/nominal messages."""
-    bag = os.path.join(FIXTURE, 'bag')
-    command = [installed('qt_control', 'controller'), '--ros-args',
-               '--params-file', os.path.join(FIXTURE, 'params', 'controller.yaml'),
-               '-p', 'use_sim_time:=false']
-    answers = replay(bag, command, inputs=['/odom', '/reference'], output='/control/nominal')
-    recorded = read_raw(bag, ['/control/nominal'])['/control/nominal']
-    assert len(answers) == len(recorded) == 300
-    mismatches = [k for k, (a, b) in enumerate(zip(answers, recorded)) if a != b]
-    assert not mismatches, f'{len(mismatches)} steps differ, first at step {mismatches[0]}'
+@pytest.mark.parametrize('fixture, node', CASES, ids=[f'{f}-{n}' for f, n in CASES])
+def test_each_node_replays_its_fixture_to_the_recorded_bytes(fixture, node):
+    """Given a fixture run, when the inputs its node took are played into a new process of
+    it, then it publishes exactly the recorded messages on every output topic."""
+    result = replay(FIXTURES[fixture]['path'], node)
+    assert result.inputs and result.recorded
+    assert all(len(messages) > 0 for messages in result.recorded.values())
+    assert differences(result) == []
+
+
+def test_every_node_of_the_chain_has_a_replay_fixture():
+    assert {node for _, node in CASES} >= {'reference', 'controller', 'observer', 'allocator',
+                                           'replanner', 'tracker'}
+
+
+def test_a_changed_gain_makes_the_replay_fail_with_a_readable_difference():
+    """Given the take-off fixture, when the controller is replayed with a stiffer altitude
+    loop, then `qt replay` exits 1 and names the first message and the thrust that changed,
+    with its old and new values and the largest difference."""
+    result = subprocess.run(
+        [sys.executable, '-m', 'qt_bringup.cli', 'replay', FIXTURES['hover_short']['path'],
+         '--node', 'controller', '--set', 'controller.linear_feedback.z=[5.0, 3.2]'],
+        cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert 'first difference: message 0 (stamp 0.000000 s), 1 fields:' in result.stdout
+    assert '    thrust: ' in result.stdout
+    assert 'largest difference per field: thrust ' in result.stdout
+
+
+@pytest.mark.parametrize('arguments, expected', [
+    (['--node', 'tracker'], 'did not run tracker (it ran allocator, controller, plant, '
+                            'reference)'),
+    (['--node', 'controller', '--set', 'allocator.mode=clip'],
+     '--set names allocator: a replay runs only --node controller'),
+    (['--node', 'controller', '--set', 'controller.lwa=se3'], "unknown parameter 'lwa'"),
+])
+def test_a_bad_replay_is_refused_with_exit_2(arguments, expected):
+    result = subprocess.run([sys.executable, '-m', 'qt_bringup.cli', 'replay',
+                             FIXTURES['hover_short']['path'], *arguments],
+                            cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and expected in result.stderr, result.stderr

@@ -191,13 +191,15 @@ def library_sample(directory):
 def flown(tmp_path_factory):
     """A 12-run library sweep flown locally one at a time, interrupted (SIGINT, as Ctrl-C) once
     its first run is done; resumed on a Dask cluster of two workers; started a third time; and
-    its second run flown alone by the local engine elsewhere."""
+    its second run flown alone by the local engine elsewhere. The first start inherits SIGINT
+    ignored, as a background job of a script does (`cmd &`): qt takes it all the same."""
     directory = tmp_path_factory.mktemp('sweep')
     sample = library_sample(directory)
     spec = spec_file(directory, sample, 'loe_sample')
     out = directory / 'out'
     first = subprocess.Popen(sweep_command(spec, out, '--workers', '1'), cwd=ROOT,
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     cluster, address = dask_cluster(directory)
     try:
         deadline = time.monotonic() + 300

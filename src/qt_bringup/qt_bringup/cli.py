@@ -11,6 +11,11 @@
                         Dask's own commands in this environment (a sweep cluster's processes)
   bench [NAME]          benchmarks, JSON on stdout
   bag recover BAG       rebuild a bag whose recorder died (index, metadata.yaml)
+  replay RUN --node NODE [--set NODE.PARAM=VALUE ...]
+                        play a run's inputs of one node into a new process of it and
+                        compare what it publishes with the recording (exit 0: identical)
+  fixtures [regenerate [NAME ...]]
+                        the replay fixtures of bags/fixtures/; fly them again on purpose
   report BAG [BAG ...] [--out DIR] [--after T]
                         markdown report (indices table, plots) of recorded runs
   report SWEEP_DIR [--out DIR]
@@ -20,6 +25,7 @@ import argparse
 import datetime
 import itertools
 import os
+import signal
 import subprocess
 import sys
 
@@ -115,6 +121,38 @@ def run_scenario(args):
     return 0 if summary['outcome'] == 'passed' else 1
 
 
+def run_replay(args):
+    """``qt replay RUN --node NODE``: 0 when the node publishes what was recorded, else 1."""
+    from qt_bringup.bringup import parse_overrides
+    from qt_bringup.replay import STALL, ReplayError, differences, replay, run_node_parameters
+    from qt_bringup.report import resolve_run
+    from qt_bringup.run_parameters import check_parameters
+    run_dir, _ = resolve_run(args.run)
+    overrides = parse_overrides(args.set or [])
+    if set(overrides) - {args.node}:
+        raise ScenarioError(f'--set names {", ".join(sorted(set(overrides) - {args.node}))}: '
+                            f'a replay runs only --node {args.node}')
+    overrides = overrides.get(args.node, {})
+    check_parameters({args.node: run_node_parameters(run_dir, args.node, overrides)})
+    try:
+        result = replay(run_dir, args.node, overrides, args.timeout)
+    except ReplayError as error:
+        print(f'qt replay: {error}', file=sys.stderr)
+        return 1
+    lines = differences(result)
+    counts = ', '.join(f'{len(data)} on {topic}' for topic, data in result.recorded.items())
+    inputs = ', '.join(result.inputs) or 'none'
+    if result.stalls:
+        inputs += f'; {result.stalls} sent after waiting {STALL:g} s for a due output'
+    if not lines:
+        print(f'qt replay: {args.node} published what was recorded, byte for byte ({counts}; '
+              f'inputs {inputs})')
+        return 0
+    print(f'qt replay: {args.node} departs from the recording (inputs {inputs}):')
+    print('\n'.join(lines))
+    return 1
+
+
 def run_sweep(args):
     """``qt sweep SPEC``: every run of the spec not yet flown, then the results table."""
     from qt_bringup.sweep import Sweep, run_sweep as fly_sweep
@@ -194,6 +232,9 @@ def run_tests(pytest_args):
 
 
 def main(argv=None):
+    # Ctrl-C (SIGINT) stops every command, also one started with SIGINT ignored, as a
+    # background job of a script is (`./qt sweep ... &`); what it starts inherits the default.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     parser = argparse.ArgumentParser(prog='qt', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
@@ -242,6 +283,17 @@ def main(argv=None):
         'recover', help='rebuild the index and metadata.yaml of a bag whose recorder died '
                         '(every message up to the last complete chunk)')
     recover.add_argument('bag', help='a bag directory or a run directory')
+    replay = sub.add_parser('replay', help="play a run's inputs of one node into a new "
+                                           'process of it; compare its output with the bag')
+    replay.add_argument('run', help='a run directory (bag/ and params/) or its bag/')
+    replay.add_argument('--node', required=True, help='the node to replay, e.g. controller')
+    replay.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
+                        help="override a parameter of the node (repeatable)")
+    replay.add_argument('--timeout', type=float, default=10.0,
+                        help='wall time [s] to wait for an answer (default 10)')
+    fixtures = sub.add_parser('fixtures', help='list the replay fixtures, or regenerate them')
+    fixtures.add_argument('action', nargs='?', choices=('list', 'regenerate'), default='list')
+    fixtures.add_argument('names', nargs='*', metavar='NAME', help='fixtures (default: all)')
     sub.add_parser('help', help='this help')
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ['test']:
@@ -274,6 +326,16 @@ def main(argv=None):
             return run_report(args)
         if args.command == 'bag':
             return run_bag(args)
+        if args.command == 'replay':
+            return run_replay(args)
+        if args.command == 'fixtures':
+            from qt_bringup.fixtures import load_fixtures, regenerate
+            if args.action == 'regenerate':
+                return regenerate(ROOT, args.names)
+            for name, spec in load_fixtures(ROOT).items():
+                print(f'{name:22s} {spec["scenario"]} {" ".join(spec["set"])}; replays '
+                      f'{", ".join(spec["replay"])}')
+            return 0
     except (ScenarioError, ValueError, DomainError) as error:
         print(f'qt {args.command}: {error}', file=sys.stderr)
         return 2
