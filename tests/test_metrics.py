@@ -126,7 +126,7 @@ def test_metrics_from_messages_window_yaw_wrap_and_compensation():
 
 def test_run_metrics_on_fixture_bag():
     m = qm.run_metrics(os.path.join(FIXTURE, 'bag'))
-    assert m['state_topic'] == '/odom'
+    assert m['state_topic'] == '/sim/ground_truth'  # the true state, preferred to odom
     for axis in qm.AXES:
         for index in qm.INDICES:
             assert math.isfinite(m['axes'][axis][index])
@@ -145,7 +145,7 @@ def test_report_on_fixture_bag(tmp_path):
     assert '| run | scenario | law | mode |' in text
     assert 'z IAE' in text and 'x ITSE' in text and 'TV u1 thrust' in text
     table_rows = [line for line in text.splitlines()
-                  if line.startswith('| hover_short') and '/odom' in line]
+                  if line.startswith('| hover_short') and '/sim/ground_truth' in line]
     assert len(table_rows) == 2  # one row per bag
     assert 'linear_feedback' in table_rows[0] and 'clip' in table_rows[0]
     for name in ('position', 'attitude', 'inputs'):

@@ -67,3 +67,38 @@ def test_plant_timeouts_and_fallback_commands_are_reported():
     assert 'held the last command 2 times' in problems[0]
     assert problems[1].startswith('1 motor commands') and 't = 0.400 s' in problems[1]
     assert 'controller silent' in problems[1]
+
+
+def test_a_run_on_a_terminal_shows_one_progress_line_and_its_mode_changes(tmp_path):
+    """Given a short flight through a rotor fault with its output on a terminal (a pty), the
+    run redraws one progress line (simulated time, the fault) and gives the supervisor's mode
+    change a line of its own; with its output in a pipe (every other test) it prints none."""
+    import os
+    import pty
+    import select
+    import subprocess
+    import sys
+    from conftest import ROOT
+    scenario = os.path.join(ROOT, 'bags', 'fixtures', 'loe_short', 'loe_short.yaml')
+    leader, follower = pty.openpty()
+    environment = dict(os.environ)
+    environment.pop('ROS_DOMAIN_ID', None)
+    process = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'run', scenario,
+                                '--out', str(tmp_path / 'run')], cwd=ROOT, env=environment,
+                               stdout=subprocess.DEVNULL, stderr=follower)
+    os.close(follower)
+    shown = b''
+    while True:
+        ready, _, _ = select.select([leader], [], [], 300)
+        try:
+            chunk = os.read(leader, 65536) if ready else b''
+        except OSError:  # the run ended and closed the terminal
+            chunk = b''
+        if not chunk:
+            break
+        shown += chunk
+    assert process.wait(timeout=60) == 0
+    text = shown.decode(errors='replace')
+    assert '\rloe_short: ' in text and '1.20 / 1.20 s simulated' in text, text[-2000:]
+    assert 'M1 LoE 0.60' in text
+    assert 's  supervisor: EMERGENCY (' in text

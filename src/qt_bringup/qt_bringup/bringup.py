@@ -19,6 +19,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import time
 
 import rclpy
@@ -31,9 +32,10 @@ from qt_common import qos
 from qt_common.lockstep import LOCKSTEP_BROKEN
 from qt_common.node_main import DEADLOCKED, DELIVERED, DUMP_SIGNAL, STOP_SIGNALS
 from qt_common.shared_memory import remove_segments
-from qt_msgs.msg import SimEvent, SimStatus
+from qt_msgs.msg import SimEvent, SimStatus, SupervisorState
 from qt_bringup.bag_recover import recover
 from qt_bringup.domains import DomainClaim
+from qt_bringup.progress import Progress
 from qt_bringup.run_parameters import parameter_files, run_parameters
 from qt_bringup.scenario import NODES
 from qt_bringup.scheduling import FLIGHT_PRIORITY, fifo_prefix, policy_of
@@ -333,6 +335,10 @@ class Run:
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         node.create_subscription(SimStatus, 'sim/status', self.on_status, qos.LATCHED)
+        self.progress = Progress(sys.stderr, self.scenario['name'], self.scenario['duration'])
+        if self.progress.enabled and 'observer' in self.scenario.get('nodes', {}):
+            node.create_subscription(SupervisorState, 'supervisor/state',
+                                     self.progress.supervisor, qos.LOCKSTEP)
         self.start_publisher = node.create_publisher(SimEvent, 'sim/events', qos.LATCHED)
         bag_dir = None
         wall_start = time.monotonic()
@@ -342,6 +348,7 @@ class Run:
         except RunError as error:
             self.problems.append(str(error))
         finally:
+            self.progress.close()
             self.shutdown()
             executor.shutdown()
             node.destroy_node()
@@ -384,6 +391,7 @@ class Run:
 
     def on_status(self, msg):
         self.status = msg
+        self.progress.status(msg)
 
     def shutdown(self):
         """Stop every node (the recorder last, after it drained); nothing is left behind
