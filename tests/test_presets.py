@@ -63,3 +63,12 @@ def test_a_preset_file_with_a_section_for_no_node_is_refused(tmp_path, monkeypat
     monkeypatch.setattr(scenario_module, 'presets_dir', lambda: str(tmp_path))
     with pytest.raises(ScenarioError, match="section '/\\*\\*/controler' must be /\\*\\*/NODE"):
         preset_parameters('mine')
+
+
+def test_an_empty_preset_field_is_the_default(tmp_path):
+    import yaml
+    from conftest import ROOT
+    with open(f'{ROOT}/src/qt_bringup/scenarios/hover.yaml', encoding='utf-8') as stream:
+        data = yaml.safe_load(stream)
+    (tmp_path / 'empty.yaml').write_text(yaml.safe_dump(dict(data, preset=None)))
+    assert load_scenario(str(tmp_path / 'empty.yaml'))['preset'] == 'tuned'

@@ -55,3 +55,20 @@ def test_a_bad_replay_is_refused_with_exit_2(arguments, expected):
                              FIXTURES['hover_short']['path'], *arguments],
                             cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and expected in result.stderr, result.stderr
+
+
+def test_a_field_that_turns_nan_is_named_as_a_difference():
+    """Given a recorded thrust and a replayed NaN, the difference names the thrust (NaN
+    compares unequal to every number, so an absolute difference alone would hide it)."""
+    import math
+
+    from rclpy.serialization import serialize_message
+    from qt_bringup.replay import ReplayResult
+    from qt_msgs.msg import ControlEffort
+    was, now = ControlEffort(thrust=4.9), ControlEffort(thrust=math.nan)
+    result = ReplayResult(['/odom'], {'/control/nominal': 'qt_msgs/msg/ControlEffort'},
+                          {'/control/nominal': [serialize_message(was)]},
+                          {'/control/nominal': [serialize_message(now)]})
+    lines = differences(result)
+    assert '    thrust: 4.9 -> nan' in lines and 'largest difference per field: thrust inf' \
+        in lines[-1], lines

@@ -348,8 +348,8 @@ class Run:
         except RunError as error:
             self.problems.append(str(error))
         finally:
-            self.progress.close()
             self.shutdown()
+            self.progress.close()
             executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown(context=context)

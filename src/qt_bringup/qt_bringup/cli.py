@@ -332,7 +332,12 @@ def main(argv=None):
             from qt_bringup.fixtures import load_fixtures, regenerate
             if args.action == 'regenerate':
                 return regenerate(ROOT, args.names)
-            for name, spec in load_fixtures(ROOT).items():
+            specs = load_fixtures(ROOT)
+            if set(args.names) - set(specs):
+                raise ScenarioError(f'no fixture {", ".join(sorted(set(args.names) - set(specs)))}'
+                                    f'; fixtures: {", ".join(specs)}')
+            for name in args.names or specs:
+                spec = specs[name]
                 print(f'{name:22s} {spec["scenario"]} {" ".join(spec["set"])}; replays '
                       f'{", ".join(spec["replay"])}')
             return 0

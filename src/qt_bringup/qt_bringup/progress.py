@@ -14,7 +14,10 @@ class Progress:
 
     def __init__(self, stream, name, duration):
         self.stream, self.name, self.duration = stream, name, duration
-        self.enabled = stream.isatty()
+        try:
+            self.enabled = stream is not None and stream.isatty()
+        except (OSError, ValueError):  # a closed stream
+            self.enabled = False
         self.started = None      # wall time of the first running status
         self.last_drawn = 0.0
         self.mode = None
@@ -54,17 +57,22 @@ class Progress:
 
     def close(self):
         if self.enabled and self.line:
-            self.stream.write('\n')
-            self.stream.flush()
-            self.line = ''
+            self._write('\n')
+        self.line = ''
 
     def _draw(self, line):
-        self.stream.write('\r' + line + ' ' * max(0, len(self.line) - len(line)))
-        self.stream.flush()
+        self._write('\r' + line + ' ' * max(0, len(self.line) - len(line)))
         self.line = line
 
     def _say(self, text):
         """A line of its own above the progress line."""
-        self.stream.write('\r' + text + ' ' * max(0, len(self.line) - len(text)) + '\n')
+        self._write('\r' + text + ' ' * max(0, len(self.line) - len(text)) + '\n')
         self.line = ''
-        self.stream.flush()
+
+    def _write(self, text):
+        """Write, or fall silent for good if the terminal is gone (the run goes on)."""
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (OSError, ValueError):
+            self.enabled = False

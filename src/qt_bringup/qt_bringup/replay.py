@@ -13,7 +13,9 @@ one shows where its output departs (:func:`differences`).
 """
 import bisect
 import importlib
+import math
 import os
+import signal
 import subprocess
 import tempfile
 import time
@@ -36,6 +38,7 @@ IGNORED = {'/rosout', '/parameter_events'}
 SETTLE = 0.5      # [s] the node's topics unchanged this long: it has declared them all
 SHOWN_FIELDS = 8  # fields listed per difference
 STALL = 1.0           # [s] wait for a due output, then send the next input anyway
+MAX_STALLS = 5        # then the inputs go out without waiting
 FEEDBACK_SHARE = 0.8  # see feedback_inputs
 
 
@@ -52,7 +55,6 @@ class ReplayError(RuntimeError):
 @dataclass
 class ReplayResult:
     """What a replay gave: per output topic the recorded and the replayed bytes."""
-    node: str
     inputs: list
     types: dict                      # topic -> type name
     recorded: dict                   # output topic -> [bytes]
@@ -66,6 +68,8 @@ def run_node_parameters(run_dir, node, overrides=None):
     path = os.path.join(run_dir, 'params', f'{node}.yaml')
     if node not in NODES:
         raise ScenarioError(f'--node {node!r}: nodes: {", ".join(sorted(NODES))}')
+    if not os.path.isdir(os.path.join(run_dir, 'params')):
+        raise ScenarioError(f'{run_dir} has no params/: not a run directory of qt run')
     if not os.path.isfile(path):
         ran = sorted(f[:-5] for f in os.listdir(os.path.join(run_dir, 'params'))
                      if f.endswith('.yaml') and f[:-5] in NODES)
@@ -100,7 +104,7 @@ def _declared_topics(node, name, process, timeout):
             return False
         if now != seen:
             seen, since = now, time.monotonic()
-        return bool(now[1]) and time.monotonic() - since >= SETTLE
+        return bool(now[1] - IGNORED) and time.monotonic() - since >= SETTLE
     _wait_for(stable, timeout, f'{name} in the graph', process)
     return seen
 
@@ -125,13 +129,17 @@ def replay(run_dir, node_name, overrides=None, timeout=10.0):
         process = subprocess.Popen(command, env=env, stdin=subprocess.DEVNULL, stdout=log,
                                    stderr=subprocess.STDOUT)
         try:
-            return _play(node, context, process, node_name, recorded, timeout)
+            result = _play(node, context, process, node_name, recorded, timeout)
+            if result.stopped:
+                log.seek(0)
+                result.stopped += '; its log ends:\n' + ''.join(log.readlines()[-15:])
+            return result
         except ReplayError as error:
             log.seek(0)
             raise ReplayError(f'{node_name}: {error}; its log ends:\n'
                               + ''.join(log.readlines()[-15:])) from None
         finally:
-            process.send_signal(2)
+            process.send_signal(signal.SIGINT)
             try:
                 process.wait(10)
             except subprocess.TimeoutExpired:
@@ -150,7 +158,7 @@ def _play(node, context, process, node_name, recorded, timeout):
         raise ReplayError(f'the bag holds none of the topics it publishes '
                           f'({", ".join(sorted(published - IGNORED))})')
     types = {topic: recorded[topic][0] for topic in inputs + outputs}
-    result = ReplayResult(node_name, inputs, types,
+    result = ReplayResult(inputs, types,
                           {t: [data for _, data in recorded[t][1]] for t in outputs})
     result.answers = {topic: [] for topic in outputs}
     publishers = {topic: node.create_publisher(
@@ -187,12 +195,13 @@ def _play(node, context, process, node_name, recorded, timeout):
         for stamp, after, _, topic, data in messages:
             find = bisect.bisect_right if after else bisect.bisect_left
             due.update({t: find(stamps[t], stamp) for t in outputs})
-            try:
-                _wait_for(answered, STALL, 'answer', process)
-            except ReplayError:
-                if process.poll() is not None:
-                    raise
-                result.stalls += 1
+            if result.stalls < MAX_STALLS:  # past them the node has changed: just play on
+                try:
+                    _wait_for(answered, STALL, 'answer', process)
+                except ReplayError:
+                    if process.poll() is not None:
+                        raise
+                    result.stalls += 1
             publishers[topic].publish(data)
         due.update({t: len(stamps[t]) for t in outputs})
         _wait_for(answered, timeout, 'answer to the last inputs', process)
@@ -247,8 +256,11 @@ def _shown(value):
 
 def _gap(a, b):
     if isinstance(a, str) or isinstance(b, str):
-        return 0.0 if a == b else float('inf')
-    return abs(float(a) - float(b))
+        return 0.0 if a == b else math.inf
+    a, b = float(a), float(b)
+    if math.isnan(a) or math.isnan(b):
+        return 0.0 if math.isnan(a) and math.isnan(b) else math.inf
+    return abs(a - b)
 
 
 def differences(result):

@@ -47,8 +47,9 @@ def presets_dir():
 
 
 def preset_names():
-    return [DEFAULT_PRESET] + sorted(f[:-5] for f in os.listdir(presets_dir())
-                                     if f.endswith('.yaml'))
+    directory = presets_dir()
+    files = os.listdir(directory) if os.path.isdir(directory) else []
+    return [DEFAULT_PRESET] + sorted(f[:-5] for f in files if f.endswith('.yaml'))
 
 
 def preset_parameters(name):
@@ -62,10 +63,13 @@ def preset_parameters(name):
     path = os.path.join(presets_dir(), f'{name}.yaml')
     with open(path, encoding='utf-8') as stream:
         data = yaml.safe_load(stream) or {}
+    if not isinstance(data, dict):
+        raise ScenarioError(f'{path}: a preset is a mapping of /**/NODE sections')
     parameters = {}
     for section, body in data.items():
         node = section.rpartition('/')[2]
-        if node not in NODES or not isinstance(body, dict) or set(body) != {'ros__parameters'}:
+        if node not in NODES or not isinstance(body, dict) or set(body) != {'ros__parameters'} \
+                or not isinstance(body['ros__parameters'], dict):
             raise ScenarioError(f'{path}: section {section!r} must be /**/NODE with '
                                 f'ros__parameters, NODE one of {sorted(NODES)}')
         parameters[node] = _dotted(body['ros__parameters'])
@@ -121,7 +125,7 @@ def load_scenario(name_or_path):
             'duration': float(_number(data, 'duration', 10.0, 0.01, 1e5)),
             'seed': int(_number(data, 'seed', 0, 0, 2 ** 31 - 1)),
             'vehicle': str(data.get('vehicle', 'ardrone2')),
-            'preset': str(data.get('preset', DEFAULT_PRESET)),
+            'preset': str(data.get('preset') or DEFAULT_PRESET),
             'control_rate': float(_number(data, 'control_rate', 500.0, 10.0, 2000.0)),
             'initial_state': dict(data.get('initial_state') or {}),
             'setpoints': [list(map(float, row)) for row in data.get('setpoints') or []],
@@ -143,9 +147,10 @@ def load_scenario(name_or_path):
     for node in scenario['nodes']:
         if node not in NODES:
             raise ScenarioError(f'{path}: unknown node {node!r}; nodes: {sorted(NODES)}')
-    if scenario['preset'] not in preset_names():
-        raise ScenarioError(f'{path}: preset {scenario["preset"]!r} is unknown; presets: '
-                            f'{", ".join(preset_names())}')
+    try:
+        preset_parameters(scenario['preset'])
+    except ScenarioError as error:
+        raise ScenarioError(f'{path}: {error}') from None
     try:
         scenario['success'] = check_success(scenario['success'])
     except CriteriaError as error:
@@ -156,8 +161,8 @@ def load_scenario(name_or_path):
 
 
 def node_parameters(scenario, realtime=False):
-    """{node: {parameter: value}} for every node the scenario starts: what the scenario's
-    fields mean for each node, then its preset's values, then the node's section under
+    """{node: {parameter: value}} for every node the scenario starts: its preset's values,
+    then what the scenario's fields mean for each node, then the node's section under
     ``nodes:``."""
     vehicle, rate = scenario['vehicle'], scenario['control_rate']
     lockstep = not realtime
@@ -192,8 +197,8 @@ def node_parameters(scenario, realtime=False):
     preset = preset_parameters(scenario.get('preset', DEFAULT_PRESET))
     parameters = {}
     for node, overrides in scenario['nodes'].items():
-        params = dict(generated[node])
-        params.update(preset.get(node, {}))
+        params = dict(preset.get(node, {}))
+        params.update(generated[node])
         params.update(overrides or {})
         parameters[node] = params
     return parameters
