@@ -55,9 +55,10 @@ u1 cos phi cos theta - m g with the measured attitude (the thesis's linearizatio
 cos phi cos theta = 1). Why (ERRATA, "UDE inputs"): a law that feeds the reference forward
 commands its attitude ahead of the realized one and its thrust above m g on purpose; an estimate
 taken against its commands reads that lead as a disturbance and cancels it (on RotorPy's circle
-the UDE made se3's error 8x larger and made the chapter-3 Euler laws crash). ``UdeEstimate.disturbance`` = -b u_zeta is the lumped disturbance as an
-acceleration: [m/s^2] on x, y, z (map) and [rad/s^2] on roll, pitch, yaw, the units of
-qt_msgs/DisturbanceEstimate.
+the UDE made se3's error 8x larger and made the chapter-3 Euler laws crash).
+
+``UdeEstimate.disturbance`` = -b u_zeta is the lumped disturbance as an acceleration: [m/s^2]
+on x, y, z (map) and [rad/s^2] on roll, pitch, yaw, the units of qt_msgs/DisturbanceEstimate.
 
 Table 5.1 adaptation (:func:`table_5_1`): T is a time constant in seconds and does not depend
 on the input units, so it is kept as printed (roll/pitch 0.1 s, yaw 0.5 s, x/y 0.5 s,

@@ -48,11 +48,11 @@ zero; an error is logged (throttled) and counted.
 
 Parameters: ``vehicle``, ``control_rate`` [Hz], ``lockstep``, ``input_timeout`` [s],
 ``enabled`` (bool, may be changed at run time: read at every step), ``attitude_gain``
-[1/s^2], ``tilt_input`` (measured or reference, above), ``ude.<axis>`` = [b, T] per axis of qt_observer.ude.AXES (defaults table_5_1 of the
-vehicle), the supervisor's thresholds by their SupervisorParams names (``loe_threshold`` 0:
-the default 1 - 1/(T/W) - ``loe_margin`` for ``fault_rule`` loe_fit, 0.4 for thesis_5_15;
-``safe_zone`` [] or [x, y, z] [m]), and the rotor
-fault observer's ``rotor_faults.<field>``.
+[1/s^2], ``tilt_input`` (measured or reference, above), ``ude.<axis>`` = [b, T] per axis
+of qt_observer.ude.AXES (defaults table_5_1 of the vehicle), the supervisor's thresholds by
+their SupervisorParams names (``loe_threshold`` 0: the default 1 - 1/(T/W) - ``loe_margin``
+for ``fault_rule`` loe_fit, 0.4 for thesis_5_15; ``safe_zone`` [] or [x, y, z] [m]), and the
+rotor fault observer's ``rotor_faults.<field>``.
 """
 from collections import namedtuple
 import dataclasses
