@@ -109,6 +109,14 @@ def test_sigint_records_every_message_once_in_order_and_exits_0(node, tmp_path):
         for first in range(0, COUNT - BATCH, BATCH):
             publish_batch(volatile, latched, first)
         clock.publish(Clock())
+        # /rosout's publisher is rcl's, not ours to count: wait for the recorder's reader in the
+        # graph (it can come a discovery period after the others), then log (the topic is
+        # transient local: a reader matched a moment after the line still gets it)
+        deadline = time.monotonic() + 15.0
+        while not any(info.node_name == 'recorder'
+                      for info in node.get_subscriptions_info_by_topic('/rosout')):
+            assert time.monotonic() < deadline, 'the recorder did not subscribe to /rosout'
+            time.sleep(0.02)
         node.get_logger().info('recorder test log line')
         process.send_signal(signal.SIGINT)
         time.sleep(0.05)
