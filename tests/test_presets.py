@@ -72,3 +72,12 @@ def test_an_empty_preset_field_is_the_default(tmp_path):
         data = yaml.safe_load(stream)
     (tmp_path / 'empty.yaml').write_text(yaml.safe_dump(dict(data, preset=None)))
     assert load_scenario(str(tmp_path / 'empty.yaml'))['preset'] == 'tuned'
+
+
+def test_checking_parameters_in_process_leaves_the_log_level_as_it_was():
+    """check_parameters starts the nodes with --log-level fatal; afterwards this process logs
+    at its own level again (else a later test's log line never reached /rosout)."""
+    import rclpy.logging
+    before = rclpy.logging.get_logger_effective_level('qt_test_probe')
+    check_parameters(run_parameters(load_scenario('hover'), {}))
+    assert rclpy.logging.get_logger_effective_level('qt_test_probe_after') == before

@@ -14,6 +14,7 @@ import tempfile
 from importlib.metadata import entry_points
 
 import rclpy
+import rclpy.logging
 import yaml
 from rclpy.signals import SignalHandlerOptions
 from ament_index_python.packages import get_package_share_directory
@@ -94,9 +95,11 @@ def built_node(node, params, directory):
     """Node ``node`` built in this process (discovery off) from its package defaults and
     ``params`` (files written into ``directory``), destroyed on exit; its constructor's
     exceptions pass through."""
-    arguments = ['--ros-args', '--log-level', 'fatal']
+    arguments = ['--ros-args', '--log-level', 'fatal']  # the nodes' start-up lines, unsaid
     for path in parameter_files(node, params, directory):
         arguments += ['--params-file', path]
+    # --log-level sets the process's default logger level for good: put it back afterwards
+    default_level = rclpy.logging.get_logger_effective_level('qt_check_default_level')
     with _discovery_off():
         # rclpy's signal handlers would turn a Ctrl-C into a node that "failed to start"
         rclpy.init(args=arguments, signal_handler_options=SignalHandlerOptions.NO)
@@ -108,6 +111,7 @@ def built_node(node, params, directory):
             if built is not None:
                 built.destroy_node()
             rclpy.try_shutdown()
+            rclpy.logging.set_logger_level('', default_level)
 
 
 def check_parameters(parameters):
