@@ -166,3 +166,65 @@ def test_a_criterion_whose_topic_was_not_recorded_fails_saying_so():
     [(_, held, detail)] = evaluate(check_success({'fault_named': {'rotor': 1, 'by': 1.0}}),
                                    messages, figures)
     assert not held and detail == 'cannot be judged: no /observer/rotor_faults recorded'
+
+
+def pursuit(lag, blind_share=0.0, fault_lag=None):
+    """Decoded messages of a 10 s pursuit: the target on the x axis at 0.5 m/s, the vehicle
+    ``lag`` [m] behind it (``fault_lag`` from 6 s), the target seen from 2 s except in
+    ``blind_share`` of the frames after that (every n-th frame missed)."""
+    t = np.arange(0.0, 10.0, DT)
+    target = 0.5 * t
+    behind = np.where((t >= 6.0) & (fault_lag is not None), fault_lag or 0.0, lag)
+    frames = np.arange(0.0, 10.0, 1 / 30)
+    missed = set()
+    if blind_share:
+        missed = set(np.flatnonzero(frames >= 2.0)[1::round(1 / blind_share)])
+    tracks = [N(detected=bool(tf >= 2.0 and i not in missed), **vars(stamp(tf)))
+              for i, tf in enumerate(frames)]
+
+    def at(t_i, x):
+        message = pose(t_i, 1.5)
+        message.pose.pose.position.x = x
+        return message
+    messages = {'/sim/ground_truth': [at(ti, xi - b) for ti, xi, b in zip(t, target, behind)],
+                '/target/odom': [at(ti, xi) for ti, xi in zip(t[::2], target[::2])],
+                '/target/track': tracks}
+    return messages, {'crashed': False}
+
+
+def test_the_target_criteria_count_from_acquisition_and_the_fault():
+    success = check_success({
+        'target_detected': {'at_least': 0.95},
+        'target_distance': {'rms_below': 0.15, 'fault_rms_below': 0.25, 'fault_window': 2.0}})
+    events = [{'t': 1.0, 'kind': 'push'}, {'t': 6.0, 'kind': 'rotor_loss', 'rotor': 2}]
+
+    def results(*args, **kwargs):
+        messages, figures = pursuit(*args, **kwargs)
+        return {kind: (held, detail)
+                for kind, held, detail in evaluate(success, messages, figures, events)}
+    good = results(0.05, blind_share=0.02, fault_lag=0.2)
+    assert good['target_detected'][0] and good['target_distance'][0], good
+    assert 'acquisition at 2.00 s' in good['target_detected'][1]
+    assert '6-8 s' in good['target_distance'][1]
+    assert not results(0.05, blind_share=0.1)['target_detected'][0]
+    assert not results(0.2)['target_distance'][0]
+    assert not results(0.05, fault_lag=0.3)['target_distance'][0]
+
+
+def test_fault_named_counts_from_the_loss_of_its_rotor():
+    """The first event is a push at 1 s; M1 is lost at 4 s and named at 4.2 s: 0.2 s."""
+    messages, figures = flight(named_at=4.2)
+    events = [{'t': 1.0, 'kind': 'push'}, {'t': 3.0, 'kind': 'rotor_loss', 'rotor': 2},
+              {'t': 4.0, 'kind': 'rotor_loss', 'rotor': 1}]
+    [(_, held, detail)] = evaluate(check_success({'fault_named': {'rotor': 1, 'by': 0.3}}),
+                                   messages, figures, events)
+    assert held and 'named 0.20 s after 4 s' in detail
+
+
+def test_a_target_never_seen_cannot_be_judged():
+    messages, figures = pursuit(0.05)
+    for track in messages['/target/track']:
+        track.detected = False
+    [(_, held, detail)] = evaluate(check_success({'target_detected': {'at_least': 0.5}}),
+                                   messages, figures, [])
+    assert not held and 'never detected' in detail

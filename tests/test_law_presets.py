@@ -10,6 +10,7 @@ import os
 import pytest
 import yaml
 
+from qt_common.camera import DownwardCamera
 from qt_common.vehicle import load_vehicle
 from qt_control.laws import LAWS
 from qt_sim.camera import CameraModel, R_BODY_OPTICAL
@@ -42,9 +43,8 @@ def law_extra(name):
     """Constructor arguments besides the gains: the plant's camera for ibvs."""
     if name != 'ibvs':
         return {}
-    return dict(focal_length=(CAMERA.fx, CAMERA.fy), principal_point=(CAMERA.cx, CAMERA.cy),
-                rotation_body_camera=R_BODY_OPTICAL, camera_offset=CAMERA.offset_body,
-                target_height=0.10)
+    return dict(camera=DownwardCamera((CAMERA.fx, CAMERA.fy), (CAMERA.cx, CAMERA.cy),
+                                      R_BODY_OPTICAL, CAMERA.offset_body, 0.10))
 
 
 def parameter_fields(gains_class):

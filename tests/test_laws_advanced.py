@@ -12,15 +12,17 @@ import random
 import numpy as np
 import pytest
 
-from qt_common.conventions import GRAVITY, euler_from_quaternion, quaternion_from_euler
+from qt_common.camera import DownwardCamera, ImageTrack
+from qt_common.conventions import GRAVITY, euler_from_quaternion, euler_rates
+from qt_common.conventions import quaternion_from_euler
 from qt_common.conventions import quaternion_multiply, rotation_matrix
 from qt_common.vehicle import load_vehicle
 from qt_control.allocation import MotorAllocator
 from qt_control.finite_time import FiniteTimeGains, FiniteTimeSlidingMode, FiniteTimeTrajectory
 from qt_control.finite_time import chi_3_115, quintic_mu, switching
-from qt_control.hyperbolic import HyperbolicGains, HyperbolicSaturation, euler_rates
+from qt_control.hyperbolic import HyperbolicGains, HyperbolicSaturation
 from qt_control.hyperbolic import angles_from_thrust_vector, torque_for_euler_acceleration
-from qt_control.ibvs import ImageBasedVisualServoing, ImageServoGains, ImageTrack
+from qt_control.ibvs import ImageBasedVisualServoing, ImageServoGains
 from qt_control.law import Reference, hover_reference
 from qt_control.laws import LAWS as REGISTRY
 from qt_control.quaternion_backstepping import QuaternionBackstepping
@@ -42,9 +44,9 @@ LAWS = ('hyperbolic', 'quaternion_backstepping', 'finite_time', 'ibvs')
 
 
 def make_ibvs(gains=ImageServoGains()):
-    return ImageBasedVisualServoing(VEHICLE, (CAMERA.fx, CAMERA.fy), (CAMERA.cx, CAMERA.cy),
-                                    R_BODY_OPTICAL, gains, camera_offset=CAMERA.offset_body,
-                                    target_height=AGV_TOP)
+    camera = DownwardCamera((CAMERA.fx, CAMERA.fy), (CAMERA.cx, CAMERA.cy), R_BODY_OPTICAL,
+                            CAMERA.offset_body, AGV_TOP)
+    return ImageBasedVisualServoing(VEHICLE, camera, gains)
 
 
 def make_law(name):

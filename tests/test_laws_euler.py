@@ -21,7 +21,8 @@ from qt_control.backstepping import nonlinear_backstepping_acceleration
 from qt_control.backstepping import nonlinear_backstepping_angle
 from qt_control.backstepping import nonlinear_backstepping_coefficients
 from qt_control.classical import CHAIN_SIGN_X, CHAIN_SIGN_Y, ClassicalAltitudeYaw, ClassicalGains
-from qt_control.classical import chain_acceleration, euler_rates
+from qt_common.conventions import euler_rates
+from qt_control.classical import chain_acceleration
 from qt_control.law import Reference, hover_reference
 from qt_control.nested_saturation import NestedSaturation, NestedSaturationGains
 from qt_control.nested_saturation import nested_saturation_acceleration, nested_saturation_angle
@@ -269,7 +270,7 @@ def test_euler_rates_invert_the_body_rates():
     p = eta_dot[0] - eta_dot[2] * math.sin(pitch)
     q = eta_dot[1] * math.cos(roll) + eta_dot[2] * math.cos(pitch) * math.sin(roll)
     r = -eta_dot[1] * math.sin(roll) + eta_dot[2] * math.cos(pitch) * math.cos(roll)
-    assert euler_rates(roll, pitch, p, q, r) == pytest.approx(eta_dot, abs=1e-12)
+    assert euler_rates((roll, pitch), (p, q, r)) == pytest.approx(eta_dot, abs=1e-12)
 
 
 def chain_eigenvalues(law, sign, h=1e-6):
@@ -408,7 +409,7 @@ def rigid_body_field(law, x, reference):
     inertia = np.array(VEHICLE.inertia)
     return np.concatenate([
         velocity, output.thrust * thrust_direction / VEHICLE.mass - (0.0, 0.0, GRAVITY),
-        euler_rates(angles[0], angles[1], *rates),
+        euler_rates(angles, rates),
         (np.array(output.torque) - np.cross(rates, inertia * rates)) / inertia])
 
 

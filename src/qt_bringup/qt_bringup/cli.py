@@ -36,7 +36,7 @@ from qt_bringup.scenario import (DEFAULT_PRESET, ScenarioError, library, load_sc
 from qt_bringup.scheduling import FLIGHT_PRIORITY, MAX_PRIORITY
 
 ROOT = os.environ.get('QT_ROOT') or os.getcwd()
-DEMO_SCENARIO = 'hover'
+DEMO_SCENARIO = 'pursuit_demo'
 MAX_TEST_WORKERS = 4  # pytest-xdist workers of the suite; each flies one graph at a time
 
 

@@ -7,7 +7,9 @@ thesis reports as a failure states the same criterion its success variant meets,
 it to fail). ``no_crash: true`` and ``motors_saturated: true|false`` are shorthands.
 
 Times named ``after``/``by``/``within`` count from the run's start, except where a field says
-"after the first event" (the first scheduled event of the scenario, or t = 0 without one).
+"after the first event" (the first scheduled event of the scenario, or t = 0 without one) or
+"after the fault" (the first ``rotor_loss`` event of that rotor, else the first event).
+"Acquisition" is the first /target/track with the target detected.
 """
 import math
 
@@ -66,16 +68,26 @@ SCHEMA = {
     'touchdown': {'max_speed': (_non_negative, 'a number >= 0 [m/s]', REQUIRED),
                   'max_tilt': (_non_negative, 'a number >= 0 [deg]', REQUIRED)},
     'fault_named': {'rotor': (lambda v: type(v) is int and 1 <= v <= 4, '1, 2, 3 or 4', REQUIRED),
-                    'by': (_non_negative, 'a number [s] after the first event', REQUIRED),
+                    'by': (_non_negative, 'a number [s] after the fault', REQUIRED),
                     'loe': (lambda v: _number(v) and 0 <= v <= 1, 'a number in [0, 1]', None),
                     'loe_tolerance': (_non_negative, 'a number >= 0', 0.1)},
     'motors_saturated': {'value': (lambda v: isinstance(v, bool), 'true or false', REQUIRED),
                          'after': (_number, 'a number [s] (default: the first event)', None)},
+    'target_detected': {'at_least': (lambda v: _number(v) and 0 <= v <= 1,
+                                     'a fraction in [0, 1] of the frames after acquisition',
+                                     REQUIRED)},
+    'target_distance': {'rms_below': (_non_negative, 'a number >= 0 [m] (after acquisition)',
+                                      REQUIRED),
+                        'fault_rms_below': (_non_negative, 'a number >= 0 [m] (after the '
+                                            'first rotor_loss)', None),
+                        'fault_window': (_non_negative, 'a number >= 0 [s]', 5.0)},
 }
 COMMON = {'source': (lambda v: isinstance(v, str), 'a string', 'ours'),
           'expect': (lambda v: v in ('pass', 'fail'), 'pass or fail', 'pass')}
 # what each kind reads beyond the summary's own topics
-EXTRA_TOPICS = {'fault_named': ('/observer/rotor_faults',)}
+EXTRA_TOPICS = {'fault_named': ('/observer/rotor_faults',),
+                'target_detected': ('/target/track',),
+                'target_distance': ('/target/track', '/target/odom')}
 
 
 def check_success(success):
@@ -141,11 +153,18 @@ def describe(kind, spec):
             f' (within {", ".join(f"{w:g}" for w in s["within"])} s)'),
         'touchdown': lambda s: f'touchdown below {s["max_speed"]:g} m/s and '
                                f'{s["max_tilt"]:g} deg',
-        'fault_named': lambda s: f'M{s["rotor"]} named within {s["by"]:g} s of the first event' + (
+        'fault_named': lambda s: f'M{s["rotor"]} named within {s["by"]:g} s of its fault' + (
             '' if s['loe'] is None else f', LoE {s["loe"]:g} +- {s["loe_tolerance"]:g}'),
         'motors_saturated': lambda s: ('motors saturate' if s['value'] else 'no motor saturates')
                                       + (' after the first event' if s['after'] is None
                                          else f' after {s["after"]:g} s'),
+        'target_detected': lambda s: f'target detected in {100 * s["at_least"]:g} % of the '
+                                     'frames after acquisition',
+        'target_distance': lambda s: f'horizontal distance to the target: RMS below '
+                                     f'{s["rms_below"]:g} m after acquisition' + (
+            '' if s['fault_rms_below'] is None else
+            f', below {s["fault_rms_below"]:g} m in the {s["fault_window"]:g} s after the '
+            'rotor fault'),
     }[kind](spec)
     expected = ' (expected to fail)' if spec['expect'] == 'fail' else ''
     return f'{text}{expected} [{spec["source"]}]'
@@ -156,9 +175,9 @@ def evaluate(success, messages, figures, events=()):
     """[(kind, passed, detail)] of checked criteria against a run's decoded ``messages`` and
     its summary ``figures`` (summary.flight_figures); ``passed`` already accounts for
     ``expect``."""
-    start = min((float(e['t']) for e in events), default=0.0)
     results = []
     for kind, spec in success.items():
+        start = _start(kind, spec, events)
         try:
             held, detail = _JUDGES[kind](spec, messages, figures, start)
         except _Missing as missing:  # neither held nor failed: the run fails
@@ -169,6 +188,18 @@ def evaluate(success, messages, figures, events=()):
             held = not held
         results.append((kind, held, detail))
     return results
+
+
+def _start(kind, spec, events):
+    """The time [s] a criterion counts from: the first event, for fault_named the first loss of
+    its rotor, for target_distance the first rotor_loss (t = 0 without any)."""
+    losses = [e for e in events if e.get('kind') == 'rotor_loss' and (
+        kind != 'fault_named' or e.get('rotor') == spec['rotor'])]
+    if kind in ('fault_named', 'target_distance') and losses:
+        events = losses
+    elif kind == 'target_distance':
+        events = ()
+    return min((float(e['t']) for e in events), default=0.0)
 
 
 class _Missing(Exception):
@@ -312,7 +343,47 @@ def _motors_saturated(spec, messages, figures, start):
     return held, f'{count} steps with a saturated motor after {after:g} s'
 
 
+def _acquisition(messages):
+    """(tracks, their stamps [s], the stamp of the first detection)."""
+    tracks = _need(messages, '/target/track')
+    t = stamps(tracks)
+    detected = np.array([m.detected for m in tracks], dtype=bool)
+    if not detected.any():
+        raise _Missing('the target was never detected')
+    return detected, t, float(t[np.argmax(detected)])
+
+
+def _target_detected(spec, messages, figures, start):
+    detected, t, acquired = _acquisition(messages)
+    share = float(detected[t >= acquired].mean())
+    return share >= spec['at_least'], (f'detected in {100 * share:.1f} % of the frames after '
+                                       f'acquisition at {acquired:.2f} s (at least '
+                                       f'{100 * spec["at_least"]:g} %)')
+
+
+def _target_distance(spec, messages, figures, start):
+    _, _, acquired = _acquisition(messages)
+    t, position = odometry_positions(_states(messages))
+    t_target, target = odometry_positions(_need(messages, '/target/odom'))
+    gap = np.hypot(*(position[:, i] - np.interp(t, t_target, target[:, i]) for i in (0, 1)))
+    after = gap[t >= acquired]
+    rms = float(np.sqrt(np.mean(after ** 2)))
+    held = rms < spec['rms_below']
+    detail = (f'horizontal distance RMS {rms:.3f} m after acquisition at {acquired:.2f} s '
+              f'(limit {spec["rms_below"]:g} m)')
+    if spec['fault_rms_below'] is not None:
+        window = gap[(t >= max(start, acquired)) & (t < start + spec['fault_window'])]
+        if not window.size:
+            raise _Missing('no sample in the window after the fault')
+        fault_rms = float(np.sqrt(np.mean(window ** 2)))
+        held = held and fault_rms < spec['fault_rms_below']
+        detail += (f', {fault_rms:.3f} m in {start:g}-{start + spec["fault_window"]:g} s '
+                   f'(limit {spec["fault_rms_below"]:g} m)')
+    return held, detail
+
+
 _JUDGES = {'no_crash': _no_crash, 'max_position_error': _max_position_error,
            'max_altitude_loss': _max_altitude_loss, 'rmse': _rmse, 'reach': _reach,
            'modes': _modes, 'touchdown': _touchdown, 'fault_named': _fault_named,
-           'motors_saturated': _motors_saturated}
+           'motors_saturated': _motors_saturated, 'target_detected': _target_detected,
+           'target_distance': _target_distance}

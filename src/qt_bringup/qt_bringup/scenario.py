@@ -144,9 +144,13 @@ def load_scenario(name_or_path):
     if unknown or (scenario['geofence'] and 'box' not in scenario['geofence']):
         raise ScenarioError(f'{path}: geofence takes box: [x1, y1, z1, x2, y2, z2] [m] and '
                             f'margin [m], got {sorted(scenario["geofence"])}')
-    for node in scenario['nodes']:
+    for node, section in scenario['nodes'].items():
         if node not in NODES:
             raise ScenarioError(f'{path}: unknown node {node!r}; nodes: {sorted(NODES)}')
+        if section is not None and not (isinstance(section, dict) and all(
+                isinstance(name, str) and name for name in section)):
+            raise ScenarioError(f'{path}: nodes.{node} must be a mapping of parameter names '
+                                f'to values (or empty), got {section!r}')
     try:
         preset_parameters(scenario['preset'])
     except ScenarioError as error:

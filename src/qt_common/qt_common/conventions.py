@@ -88,6 +88,21 @@ def euler_from_quaternion(q):
     return roll, pitch, yaw
 
 
+def euler_rates(angles, rates):
+    """(phi', theta', psi') [rad/s] of ZYX angles ``angles`` and body rates Omega = (p, q, r).
+
+    Inverse of Omega = W_v eta' with W_v rows [1, 0, -s_theta], [0, c_phi, s_phi c_theta],
+    [0, -s_phi, c_phi c_theta] ((2.6) as corrected in ERRATA); singular at pitch = +-90 deg
+    (gimbal lock), where cos(theta) is held at 1e-6 and the rates are large but finite.
+    """
+    phi, theta = angles[0], angles[1]
+    sp, cp = math.sin(phi), math.cos(phi)
+    ct = max(math.cos(theta), 1e-6)
+    p, q, r = rates
+    a = q * sp + r * cp
+    return (p + a * math.sin(theta) / ct, q * cp - r * sp, a / ct)
+
+
 def quaternion_from_euler(roll, pitch, yaw):
     """(w, x, y, z) quaternion of ZYX Euler angles [rad], R = Rz(yaw) Ry(pitch) Rx(roll) (2.8)."""
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)

@@ -10,6 +10,7 @@ import math
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 
+from qt_common import camera
 from qt_common.vehicle import load_vehicle
 
 
@@ -88,6 +89,37 @@ def declare(node, name, default, description, unit='', low=None, high=None, choi
     if isinstance(default, list) and default and isinstance(default[0], float):
         return [float(v) for v in value]
     return value
+
+
+def declare_vector(node, name, default, description, unit='', low=-1e6, high=1e6):
+    """:func:`declare` for a list of ``len(default)`` floats; returns a tuple."""
+    value = declare(node, name, [float(v) for v in default], description, unit, low, high)
+    if len(value) != len(default):
+        raise ParameterError(f"{node.get_name()}: parameter '{name}' needs {len(default)} "
+                             f'values, got {list(value)} ({description})')
+    return tuple(value)
+
+
+def declare_camera(node):
+    """The downward camera (qt_common.camera.DownwardCamera) from the ``camera.*`` parameters;
+    the defaults are the plant's camera."""
+    focal = declare(node, 'camera.focal_length', camera.FOCAL_LENGTH,
+                    'camera focal length fx = fy', 'px', 1e-3, 1e6)
+    principal = declare_vector(node, 'camera.principal_point', camera.PRINCIPAL_POINT,
+                               'camera principal point (c_x, c_y)', 'px')
+    rotation = declare_vector(node, 'camera.rotation_body_camera',
+                              [v for row in camera.ROTATION_BODY_OPTICAL for v in row],
+                              'body <- optical rotation, 9 values row-major')
+    offset = declare_vector(node, 'camera.offset', camera.LENS_OFFSET,
+                            'lens position in base_link', 'm')
+    height = declare(node, 'camera.target_height', camera.TARGET_HEIGHT,
+                     'height of the tracked plane (the AGV top) above z = 0', 'm', -100.0, 100.0)
+    try:
+        return camera.DownwardCamera((focal, focal), principal,
+                                     (rotation[0:3], rotation[3:6], rotation[6:9]), offset,
+                                     height)
+    except ValueError as error:
+        raise ParameterError(f"{node.get_name()}: parameters 'camera.*' refused: {error}")
 
 
 def declare_vehicle(node):

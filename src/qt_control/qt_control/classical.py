@@ -44,7 +44,8 @@ from collections import namedtuple
 from dataclasses import dataclass
 import math
 
-from qt_common.conventions import GRAVITY, euler_from_quaternion, quaternion_from_euler
+from qt_common.conventions import GRAVITY, euler_from_quaternion, euler_rates
+from qt_common.conventions import quaternion_from_euler
 from qt_control.law import ControlOutput
 from qt_control.linear_feedback import wrap_angle
 
@@ -69,22 +70,10 @@ EulerErrors = namedtuple('EulerErrors', [
 ])
 
 
-def euler_rates(roll, pitch, p, q, r):
-    """Euler rates (phi', theta', psi') [rad/s] of body rates (p, q, r) [rad/s]: eta' = W^-1 Omega.
-
-    The inverse of (2.6) (with its ERRATA row fix) for ZYX angles; singular at pitch = +-90 deg
-    (gimbal lock), where it returns large but finite numbers.
-    """
-    sr, cr = math.sin(roll), math.cos(roll)
-    cp = math.cos(pitch)
-    a = q * sr + r * cr
-    return (p + a * math.sin(pitch) / cp, q * cr - r * sr, a / cp)
-
-
 def euler_errors(state, reference):
     """The :class:`EulerErrors` of ``state`` (a VehicleState) to ``reference`` (a Reference)."""
     roll, pitch, yaw = euler_from_quaternion(state.quaternion)
-    roll_rate, pitch_rate, yaw_rate = euler_rates(roll, pitch, *state.angular_velocity)
+    roll_rate, pitch_rate, yaw_rate = euler_rates((roll, pitch), state.angular_velocity)
     c, s = math.cos(reference.yaw), math.sin(reference.yaw)
     (px, py, pz), (rx, ry, rz) = state.position, reference.position
     (vx, vy, vz), (wx, wy, wz) = state.velocity, reference.velocity

@@ -70,8 +70,8 @@ from dataclasses import dataclass
 import math
 
 from qt_common.conventions import GRAVITY, euler_from_quaternion, quaternion_from_euler
-from qt_common.conventions import rotation_matrix
-from qt_control.hyperbolic import DesiredAttitude, euler_rates, torque_for_euler_acceleration
+from qt_common.conventions import euler_rates, rotation_matrix
+from qt_control.hyperbolic import DesiredAttitude, torque_for_euler_acceleration
 from qt_control.law import ControlOutput
 from qt_control.linear_feedback import wrap_angle
 

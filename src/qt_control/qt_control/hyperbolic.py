@@ -60,7 +60,8 @@ from collections import namedtuple
 from dataclasses import dataclass
 import math
 
-from qt_common.conventions import GRAVITY, euler_from_quaternion, quaternion_from_euler
+from qt_common.conventions import GRAVITY, euler_from_quaternion, euler_rates
+from qt_common.conventions import quaternion_from_euler
 from qt_common.conventions import rotation_matrix
 from qt_control.law import ControlOutput
 from qt_control.linear_feedback import wrap_angle
@@ -77,20 +78,6 @@ DesiredAttitude = namedtuple('DesiredAttitude', [
 
 
 # ---------------------------------------------------------------- Euler-angle attitude helpers
-def euler_rates(angles, rates):
-    """(phi', theta', psi') [rad/s] of ZYX angles ``angles`` and body rates Omega = (p, q, r).
-
-    Inverse of Omega = W_v eta' with W_v rows [1, 0, -s_theta], [0, c_phi, s_phi c_theta],
-    [0, -s_phi, c_phi c_theta] ((2.6) as corrected in ERRATA).
-    """
-    phi, theta = angles[0], angles[1]
-    sp, cp = math.sin(phi), math.cos(phi)
-    ct = max(math.cos(theta), 1e-6)
-    p, q, r = rates
-    a = q * sp + r * cp
-    return (p + a * math.sin(theta) / ct, q * cp - r * sp, a / ct)
-
-
 def torque_for_euler_acceleration(angles, angle_rates, rates, angle_acceleration, inertia):
     """Body torque [N m] that gives the ZYX angle accelerations ``angle_acceleration``.
 

@@ -27,12 +27,9 @@ No detection (or a track older than ``track_timeout``, or a centroid whose ray c
 target plane): the law holds the horizontal position where the target was lost (or where it
 first ran), with the same law (3.80), until the target is detected again.
 
-The camera comes in as constructor arguments (qt_control does not depend on qt_sim). The plant
-(qt_sim.camera.CameraModel, the AR.Drone 2.0 bottom camera) uses: 320 x 240 px, fx = fy =
-256.05 px (64 deg horizontal field of view), c_x = 159.5, c_y = 119.5 px, the lens 2 cm below
-the centre of mass, and body <- optical rotation R_bc = R_BODY_OPTICAL =
-[[0, -1, 0], [-1, 0, 0], [0, 0, -1]] (optical x = -body y, optical y = -body x, optical z =
--body z); the AGV's chessboard top is 0.10 m above the floor.
+The camera is a :class:`qt_common.camera.DownwardCamera` (its defaults are the plant's: the
+AR.Drone 2.0 bottom camera looking at the AGV's chessboard top); its ``point_on_plane`` is the
+ray-plane geometry above, shared with the replanner's target estimate.
 
 Gains, thesis Table 4.2: alpha1 = 0.8, alpha2 = 0.1 -> swapped to alpha1 = 0.1, alpha2 = 0.8,
 the values of Table 3.5 for the law (3.80) that (4.29) is built on (omega_n 1.06 rad/s, zeta
@@ -43,24 +40,12 @@ frames, and the AGV tracked 3-4x closer. The default stays until the chapter-4 s
 re-verified with them. The attitude gains are those of
 :class:`qt_control.quaternion_backstepping.QuaternionBacksteppingGains`.
 """
-from collections import namedtuple
 from dataclasses import dataclass, field
 import math
 
-from qt_common.conventions import euler_from_quaternion, rotation_matrix
-from qt_control.hyperbolic import euler_rates
+from qt_common.camera import DownwardCamera
 from qt_control.quaternion_backstepping import QuaternionBacksteppingGains, QuaternionCascade
 from qt_control.quaternion_backstepping import position_control_3_80
-
-ImageTrack = namedtuple('ImageTrack', [
-    'stamp',     # [ns] time of the image the centroid was measured in
-    'detected',  # bool: the detection rule of section 4.2 holds
-    'u',         # [px] centroid column (4.21)/(4.22)
-    'v',         # [px] centroid row
-    'u_rate',    # [px/s]
-    'v_rate',    # [px/s]
-])
-
 
 @dataclass(frozen=True)
 class ImageServoGains:
@@ -82,52 +67,23 @@ class ImageServoGains:
         self.attitude.check()
 
 
-def _matrix(rows, name):
-    m = tuple(tuple(float(v) for v in row) for row in rows)
-    if len(m) != 3 or any(len(row) != 3 for row in m) or not all(
-            math.isfinite(v) for row in m for v in row):
-        raise ValueError(f'{name} must be a finite 3 x 3 matrix, got {rows!r}')
-    for i in range(3):
-        for j in range(3):
-            dot = sum(m[k][i] * m[k][j] for k in range(3))
-            if abs(dot - (1.0 if i == j else 0.0)) > 1e-6:
-                raise ValueError(f'{name} must be a rotation (orthonormal columns)')
-    return m
-
-
-def _mat_vec(m, v):
-    return tuple(m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2] for i in range(3))
-
-
 class ImageBasedVisualServoing:
     """IBVS (4.29), corrected, with quaternion backstepping attitude and altitude hold.
 
     Parameters
     ----------
     vehicle : qt_common.vehicle.VehicleParams
-    focal_length : (fx, fy) [px]
-    principal_point : (c_x, c_y) [px]
-    rotation_body_camera : 3 x 3, v_body = R_bc v_optical (REP-103 optical frame)
+    camera : qt_common.camera.DownwardCamera
     gains : ImageServoGains
-    camera_offset : lens position in base_link [m]
-    target_height : height [m] of the tracked plane above z = 0 (the AGV's top)
 
-    Call :meth:`set_track` with each new :class:`ImageTrack`, :meth:`update` every step.
+    Call :meth:`set_track` with each new :class:`qt_common.camera.ImageTrack`, :meth:`update` every step.
     """
 
     name = 'ibvs'
 
-    def __init__(self, vehicle, focal_length, principal_point, rotation_body_camera,
-                 gains=ImageServoGains(), camera_offset=(0.0, 0.0, 0.0), target_height=0.0):
+    def __init__(self, vehicle, camera=DownwardCamera(), gains=ImageServoGains()):
         gains.check()
-        self.fx, self.fy = (float(f) for f in focal_length)
-        self.cx, self.cy = (float(c) for c in principal_point)
-        if not all(math.isfinite(v) for v in (self.fx, self.fy, self.cx, self.cy)) or not (
-                self.fx > 0 and self.fy > 0):
-            raise ValueError('focal lengths must be > 0 and the principal point finite [px]')
-        self.r_bc = _matrix(rotation_body_camera, 'rotation_body_camera')
-        self.offset = tuple(float(v) for v in camera_offset)
-        self.target_height = float(target_height)
+        self.camera = camera
         self.gains = gains
         self.cascade = QuaternionCascade(vehicle, gains.attitude)
         self.reset()
@@ -140,7 +96,7 @@ class ImageBasedVisualServoing:
         self.cascade.reset()
 
     def set_track(self, track):
-        """The latest :class:`ImageTrack` (or None)."""
+        """The latest :class:`qt_common.camera.ImageTrack` (or None)."""
         self.track = track
 
     def detected(self, state):
@@ -156,46 +112,13 @@ class ImageBasedVisualServoing:
         None when the lens is not above the target plane or the pixel's ray does not point down
         (the centroid cannot be on the target plane).
         """
-        r = rotation_matrix(state.quaternion)
-        w, x, y, z = state.quaternion
-        p, q, rr = state.angular_velocity
-        ray = ((track.u - self.cx) / self.fx, (track.v - self.cy) / self.fy, 1.0)
-        dray = (track.u_rate / self.fx, track.v_rate / self.fy, 0.0)
-        ray_b, dray_b = _mat_vec(self.r_bc, ray), _mat_vec(self.r_bc, dray)
-        offset_w = _mat_vec(r, self.offset)
-        ox, oy, oz = self.offset
-        doffset_w = _mat_vec(r, (q * oz - rr * oy, rr * ox - p * oz, p * oy - q * ox))
-        height = state.position[2] + offset_w[2] - self.target_height
-        dheight = state.velocity[2] + doffset_w[2]
-        if not height > 1e-3:
+        seen = self.camera.point_on_plane(state, (track.u, track.v), (track.u_rate, track.v_rate),
+                                          self.gains.attitude_compensation)
+        if seen is None:
             return None
-        if self.gains.attitude_compensation:
-            # d_w = R R_bc ray, d_w' = R (Omega x R_bc ray) + R R_bc ray'; target = lens + s d_w.
-            cross = (q * ray_b[2] - rr * ray_b[1], rr * ray_b[0] - p * ray_b[2],
-                     p * ray_b[1] - q * ray_b[0])
-            d = _mat_vec(r, ray_b)
-            dd = _mat_vec(r, tuple(a + b for a, b in zip(cross, dray_b)))
-            down = -d[2]
-            if not down > 1e-6:
-                return None
-            s = height / down
-            ds = (dheight * down + height * dd[2]) / (down * down)
-            rel = (s * d[0], s * d[1])
-            drel = (ds * d[0] + s * dd[0], ds * d[1] + s * dd[1])
-        else:
-            # Level camera: Rz(psi) R_bc (Z/f) [u - c_x, v - c_y, f], Z = lens height.
-            yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-            yaw_rate = euler_rates(euler_from_quaternion(state.quaternion),
-                                   state.angular_velocity)[2]
-            c, sn = math.cos(yaw), math.sin(yaw)
-            bx, by = height * ray_b[0], height * ray_b[1]
-            dbx = dheight * ray_b[0] + height * dray_b[0]
-            dby = dheight * ray_b[1] + height * dray_b[1]
-            rel = (c * bx - sn * by, sn * bx + c * by)
-            drel = (c * dbx - sn * dby - yaw_rate * rel[1], sn * dbx + c * dby + yaw_rate * rel[0])
-        # e = vehicle - target = -(target - lens) - (lens - vehicle), lens - vehicle = R offset.
-        return ((-rel[0] - offset_w[0], -rel[1] - offset_w[1]),
-                (-drel[0] - doffset_w[0], -drel[1] - doffset_w[1]))
+        # e = vehicle - target: the negated point seen, relative to the vehicle.
+        (dx, dy), (ddx, ddy) = seen
+        return (-dx, -dy), (-ddx, -ddy)
 
     def update(self, state, reference):
         """u1 [N], tau [N m] and q_d: (4.29) on the image when detected, else position hold."""

@@ -33,11 +33,11 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from qt_common import qos, wire
+from qt_common.camera import image_track
 from qt_common.conventions import euler_from_quaternion, ns_to_stamp, quaternion_to_ros
-from qt_common.conventions import stamp_to_ns
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
 from qt_common.node_main import main_for
-from qt_common.params import ParameterError, declare, declare_vehicle
+from qt_common.params import ParameterError, declare, declare_camera, declare_vehicle
 from qt_common.state import is_finite_state, reference_from_setpoint, state_from_odometry
 from qt_control.descent import DescentGains, landing_override
 from qt_control.law import (ControlOutput, Override, Reference, hover_reference,
@@ -45,16 +45,8 @@ from qt_control.law import (ControlOutput, Override, Reference, hover_reference,
 from qt_control.laws import LAWS
 from qt_control.linear_feedback import LinearFeedbackGains
 from qt_control.thrust_direction import ThrustDirectionFeedback
-from qt_control.ibvs import ImageTrack
 from qt_msgs.msg import ControlEffort, SupervisorState, TargetTrack, TrajectorySetpoint
 
-# The plant's downward camera (qt_sim.camera.CameraModel, R_BODY_OPTICAL, AgvModel's top):
-# qt_control does not depend on qt_sim, so its values are repeated here as the defaults.
-CAMERA_FOCAL_LENGTH = 256.05                 # [px] fx = fy, 320 px over 64 deg
-CAMERA_PRINCIPAL_POINT = (159.5, 119.5)      # [px] c_x, c_y
-CAMERA_ROTATION = (0.0, -1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0)  # body <- optical, row-major
-CAMERA_OFFSET = (0.0, 0.0, -0.02)            # [m] lens in base_link
-TARGET_HEIGHT = 0.10                         # [m] the AGV's chessboard top above the floor
 AIRBORNE = 0.1   # [m] above this, a vehicle without a reference yet holds its position
 
 def declare_gains(node, name):
@@ -93,31 +85,6 @@ def make_law(node, name, vehicle, **extra):
         raise ParameterError(f'{node.get_name()}: {name} gains refused: {error}')
 
 
-def _declare_vector(node, name, default, description, unit):
-    value = declare(node, name, [float(v) for v in default], description, unit, -1e6, 1e6)
-    if len(value) != len(default):
-        raise ParameterError(f"{node.get_name()}: parameter '{name}' needs {len(default)} "
-                             f'values, got {list(value)}')
-    return tuple(value)
-
-
-def declare_camera(node):
-    """The ibvs law's camera from the ``camera.*`` parameters (defaults: the plant's camera)."""
-    focal = declare(node, 'camera.focal_length', CAMERA_FOCAL_LENGTH,
-                    'camera focal length fx = fy', 'px', 1e-3, 1e6)
-    principal = _declare_vector(node, 'camera.principal_point', CAMERA_PRINCIPAL_POINT,
-                                'camera principal point (c_x, c_y)', 'px')
-    rotation = _declare_vector(node, 'camera.rotation_body_camera', CAMERA_ROTATION,
-                               'body <- optical rotation, 9 values row-major', '')
-    offset = _declare_vector(node, 'camera.offset', CAMERA_OFFSET, 'lens position in base_link',
-                             'm')
-    height = declare(node, 'camera.target_height', TARGET_HEIGHT,
-                     'height of the tracked plane (the AGV top) above z = 0', 'm', -100.0, 100.0)
-    return dict(focal_length=(focal, focal), principal_point=principal,
-                rotation_body_camera=(rotation[0:3], rotation[3:6], rotation[6:9]),
-                camera_offset=offset, target_height=height)
-
-
 def supervisor_override(msg):
     """The :class:`Override` a qt_msgs/SupervisorState carries, or None (none, or no message).
 
@@ -132,12 +99,6 @@ def supervisor_override(msg):
                          f'{msg.yaw_rate}')
     return Override(position, velocity, bool(msg.yaw_rate_mode), float(msg.yaw_rate),
                     bool(msg.motors_off))
-
-
-def image_track(msg):
-    """The ImageTrack of a qt_msgs/TargetTrack."""
-    return ImageTrack(stamp_to_ns(msg.header.stamp), bool(msg.detected), msg.u, msg.v,
-                      msg.u_rate, msg.v_rate)
 
 
 class Controller(LockstepNode, Node):
@@ -162,7 +123,7 @@ class Controller(LockstepNode, Node):
             track_period = declare(self, 'track_period_steps', 17,
                                    'target/track comes every this many control steps (the '
                                    "plant's camera frames)", 'steps', 1, 10000)
-            self.law = make_law(self, law_name, vehicle, **declare_camera(self))
+            self.law = make_law(self, law_name, vehicle, camera=declare_camera(self))
             inputs['track'] = StampedInput(track_period)
         else:
             self.law = make_law(self, law_name, vehicle)

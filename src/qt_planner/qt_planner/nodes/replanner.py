@@ -14,6 +14,16 @@ and the last valid plan is kept. With ``follow_target`` the MPC plans toward ``t
 target is waited for every ``target_period_steps`` steps (the plant publishes it at 100 Hz),
 and if it does not come within ``input_timeout`` the node goes on without it.
 
+With ``target_source`` = ``track`` the target is the ground robot seen by the downward camera:
+the node subscribes ``target/track`` (the tracker's qt_msgs/TargetTrack, waited for every
+``target_period_steps`` steps, the camera's frame period) instead of ``target/odom``, and
+:class:`qt_planner.target_estimate.TargetEstimator` puts each detection on the target's plane
+(the ``camera.*`` parameters, as the controller's) and predicts it as a coordinated turn, which
+the MPC chases like a path; ``target_offset`` is then from the target's top. The heading
+reference is the target's estimated heading (the thesis tracks (x, y, z, psi) of the car), and
+until the first detection the MPC flies to ``initial_goal`` (where the robot is expected: the
+search prior) at ``yaw``.
+
 With ``path`` (a scenario's ``path:`` as YAML text, qt_planner.paths; the bring-up passes it)
 the MPC follows the path instead (section 4.1.1's helix): its desired trajectory over the
 horizon is the path sampled at the prediction times, chased like a moving target's prediction
@@ -31,26 +41,31 @@ from rclpy.node import Node
 import yaml
 
 from qt_common import qos, wire
+from qt_common.camera import image_track
 from qt_common.conventions import WORLD_FRAME, ns_to_stamp, quaternion_from_euler
 from qt_common.geofence import ClampedSetpoints, Geofence, excursion_message
 from qt_common.conventions import quaternion_to_ros
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
 from qt_common.node_main import main_for
-from qt_common.params import ParameterError, declare
+from qt_common.params import ParameterError, declare, declare_camera, declare_vector
 from qt_common.state import is_finite_state, state_from_odometry
-from qt_msgs.msg import TrajectorySetpoint
+from qt_msgs.msg import TargetTrack, TrajectorySetpoint
 from qt_planner.mpc import PRESETS, MpcPlanner, Target
 from qt_planner.paths import path_from_config
+from qt_planner.target_estimate import TargetEstimateParams, TargetEstimator
 
 DEFAULT_GEOFENCE = [-20.0, -20.0, 0.0, 20.0, 20.0, 10.0]
 
 
-def _vector(node, name, default, description, unit, length, low=-1e6, high=1e6):
-    value = declare(node, name, default, description, unit, low, high)
-    if len(value) != length:
-        raise ParameterError(f"{node.get_name()}: parameter '{name}' needs {length} values, "
-                             f'got {list(value)} ({description})')
-    return [float(v) for v in value]
+def _declare_estimate(node):
+    """The target estimate's noise model from the ``target_estimate.<field>`` parameters."""
+    defaults = TargetEstimateParams()
+    values = {field.name: declare(node, f'target_estimate.{field.name}',
+                                  getattr(defaults, field.name),
+                                  f'target estimate {field.name} (qt_planner.target_estimate)',
+                                  low=1e-9, high=1e6)
+              for field in dataclasses.fields(TargetEstimateParams)}
+    return TargetEstimateParams(**values)
 
 
 class Replanner(LockstepNode, Node):
@@ -61,8 +76,8 @@ class Replanner(LockstepNode, Node):
         preset = declare(self, 'preset', 'flight', 'MPC weights preset', choices=tuple(PRESETS))
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         lockstep = declare(self, 'lockstep', True, 'wait for the inputs stamped t_k')
-        goal = _vector(self, 'initial_goal', [0.0, 0.0, 1.0],
-                       'goal (x, y, z) used until one arrives on goal', 'm', 3)
+        goal = declare_vector(self, 'initial_goal', [0.0, 0.0, 1.0],
+                              'goal (x, y, z) used until one arrives on goal', 'm')
         self.yaw = declare(self, 'yaw', 0.0, 'yaw reference', 'rad', -math.pi, math.pi)
         constrained = declare(self, 'constrained', False,
                               'solve the constrained QP (velocity, acceleration, geofence)')
@@ -72,17 +87,30 @@ class Replanner(LockstepNode, Node):
         max_acceleration = declare(self, 'max_acceleration', 0.0,
                                    'bound on |acceleration| per axis (constrained); 0: none',
                                    'm/s^2', 0.0, 100.0)
-        fence = _vector(self, 'geofence', list(DEFAULT_GEOFENCE),
-                        'box x1, y1, z1, x2, y2, z2 of (4.40): goals outside are refused, '
-                        'published set-points clamped into it; constrained, also a bound on '
-                        'the predicted positions', 'm', 6)
+        fence = declare_vector(self, 'geofence', DEFAULT_GEOFENCE,
+                               'box x1, y1, z1, x2, y2, z2 of (4.40): goals outside are refused, '
+                               'published set-points clamped into it; constrained, also a bound '
+                               'on the predicted positions', 'm')
         self.follow_target = declare(self, 'follow_target', False,
-                                     'plan toward target/odom instead of the goal')
-        offset = _vector(self, 'target_offset', [0.0, 0.0, 0.0],
-                         "added to the target's position (e.g. a height above it)", 'm', 3)
+                                     'plan toward the target instead of the goal')
+        source = declare(self, 'target_source', 'odom',
+                         "the followed target: its odometry (target/odom) or the camera's "
+                         'track (target/track)', choices=('odom', 'track'))
+        offset = declare_vector(self, 'target_offset', [0.0, 0.0, 0.0],
+                                "added to the target's position (e.g. a height above it)", 'm')
         target_period = declare(self, 'target_period_steps', 5,
-                                'target/odom comes every this many control steps', 'steps',
+                                'the target comes every this many control steps', 'steps',
                                 1, 10000)
+        self.offset = tuple(offset)
+        self.estimator = None
+        if source == 'track':
+            if not self.follow_target:
+                raise ParameterError("replanner: parameter 'target_source' = 'track' needs "
+                                     "'follow_target' = true")
+            self.estimator = TargetEstimator(declare_camera(self), _declare_estimate(self),
+                                             heading=self.yaw)
+        self.track_stamp = None  # the stamp of the last track folded into the estimate
+        self.predicted = None    # the target's prediction the last plan chased (track source)
         path_text = declare(self, 'path', '',
                             'path to follow, YAML {kind: circle|helix|vertical_helix, ...} '
                             '(qt_planner.paths); empty: none')
@@ -139,12 +167,15 @@ class Replanner(LockstepNode, Node):
         self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
         # best effort: matches any publisher (a tool's volatile one, a latched one)
         self.create_subscription(PoseStamped, 'goal', self.on_goal, qos.SENSOR)
-        if self.follow_target:
+        if self.estimator is not None:
+            self.subscribe_input('target', TargetTrack, 'target/track', qos.LOCKSTEP)
+        elif self.follow_target:
             self.subscribe_input('target', Odometry, 'target/odom', qos.LOCKSTEP)
         self.get_logger().info(
             f'MPC preset {preset}{" constrained" if constrained else ""}, replanning every '
             f'{self.replan_period} steps, '
-            + ('following target/odom' if self.follow_target
+            + ('following target/track' if self.estimator is not None
+               else 'following target/odom' if self.follow_target
                else f'following the path from t = {self.followed.start:g} s' if self.followed
                else f'goal {self.goal}')
             + f', {"lockstep" if lockstep else "real time"}')
@@ -173,6 +204,8 @@ class Replanner(LockstepNode, Node):
             self.step(stamp, odom, inputs.get('target'))
 
     def step(self, stamp, odom, target):
+        if self.estimator is not None and target is not None:
+            self.fold_in(odom, target)
         step = round(stamp / self.step_ns)
         if self.plan is None or step % self.replan_period == 0:
             self.replan(stamp, odom, target)
@@ -188,7 +221,13 @@ class Replanner(LockstepNode, Node):
             state = state_from_odometry(odom)
             if not is_finite_state(state):
                 raise ValueError('odom has non-finite values')
-            prediction = self.target_now(stamp, target) if self.follow_target else None
+            if self.estimator is not None:
+                prediction = self.estimator.prediction(stamp, self.offset)
+            elif self.follow_target:
+                prediction = self.target_now(stamp, target)
+            else:
+                prediction = None
+            self.predicted = prediction if self.estimator is not None else None
             if self.followed is not None:
                 plan = self.planner.plan(t, state, target=self.followed)
             elif prediction is not None:
@@ -206,6 +245,16 @@ class Replanner(LockstepNode, Node):
             self.get_logger().warn(f'MPC QP infeasible at t = {t:.3f} s: state bounds softened',
                                    throttle_duration_sec=1.0)
         self.plan_pub.publish(self.path(stamp, plan))
+
+    def fold_in(self, odom, msg):
+        """Fold a new target/track into the estimate, seen from the vehicle's ``odom``."""
+        track = image_track(msg)
+        if track.stamp == self.track_stamp:
+            return
+        self.track_stamp = track.stamp
+        first = not self.estimator.acquired
+        if self.estimator.update(state_from_odometry(odom), track) and first:
+            self.get_logger().info(f'target acquired at t = {track.stamp / 1e9:.3f} s')
 
     def target_now(self, stamp, msg):
         """The target at t_k, predicted at constant velocity from its stamp, or None."""
@@ -237,8 +286,9 @@ class Replanner(LockstepNode, Node):
         msg.position.x, msg.position.y, msg.position.z = position
         msg.velocity.x, msg.velocity.y, msg.velocity.z = velocity
         # the MPC's model has no acceleration feed-forward: none is given (zero)
-        if self.followed is not None:  # the heading is not planned: the path's own
-            point = self.followed.at(t)
+        heading = self.followed if self.followed is not None else self.predicted
+        if heading is not None:  # the heading is not planned: the path's or the target's
+            point = heading.at(t)
             msg.yaw, msg.yaw_rate = float(point.yaw), float(point.yaw_rate)
         else:
             msg.yaw = self.yaw
