@@ -140,7 +140,7 @@ def test_report_on_fixture_bag(tmp_path):
     from qt_bringup.cli import main
     from qt_bringup.report import write_report
     out = tmp_path / 'report'
-    path = write_report([FIXTURE, os.path.join(FIXTURE, 'bag')], str(out))
+    path, page = write_report([FIXTURE, os.path.join(FIXTURE, 'bag')], str(out))
     text = open(path, encoding='utf-8').read()
     assert '| run | scenario | law | mode |' in text
     assert 'z IAE' in text and 'x ITSE' in text and 'TV u1 thrust' in text
@@ -154,6 +154,9 @@ def test_report_on_fixture_bag(tmp_path):
         with open(png, 'rb') as stream:
             assert stream.read(8) == PNG_SIGNATURE
         assert png.stat().st_size > 10_000
+
+    page = open(page, encoding='utf-8').read()  # the same figures, embedded in one page
+    assert page.count('src="data:image/png;base64,') >= 6 and 'http' not in page
 
     cli_out = tmp_path / 'cli'
     assert main(['report', os.path.join(FIXTURE, 'bag'), '--out', str(cli_out)]) == 0
@@ -169,5 +172,5 @@ def test_report_default_out_is_next_to_the_first_run(tmp_path, capsys):
     (run / 'summary.json').write_text('{"scenario": "hover", "outcome": "passed"}')
     assert main(['report', str(run / 'bag')]) == 0
     report = tmp_path / 'report' / 'report.md'
-    assert capsys.readouterr().out.strip() == str(report)
+    assert capsys.readouterr().out.split() == [str(report), str(report.with_suffix('.html'))]
     assert '| hover | hover | linear_feedback | clip |' in report.read_text()

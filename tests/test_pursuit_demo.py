@@ -4,6 +4,8 @@
 Flown twice and read back from the bags: as the file is (36 s simulated) and with
 ``allocator.mode=clip`` up to 29 s (past the push at 25 s), which must track worse.
 """
+import base64
+from html.parser import HTMLParser
 import json
 
 import numpy as np
@@ -114,3 +116,46 @@ def test_clipping_the_motor_commands_instead_of_the_qp_tracks_worse(flights):
         return float(np.sqrt(np.mean(window ** 2)))
     assert clip_summary['crashed'] or rms_from_fault(clip) > 2 * rms_from_fault(qp)
     assert rms_from_fault(clip) > rms_from_fault(qp)
+
+
+def test_the_report_page_holds_every_figure_and_needs_no_network(flights, tmp_path):
+    """`qt report` on the flight: report.html embeds each figure a reader needs as a PNG data
+    URI, the criteria's verdicts and the indices, and refers to nothing outside itself."""
+    from qt_bringup.report import write_report
+    result, summary, _ = flights['thesis_qp']
+    run_dir = result.args[result.args.index('--out') + 1]
+    _, page = write_report([run_dir], str(tmp_path / 'report'))
+
+    class Page(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.images, self.links, self.text = [], [], []
+
+        def handle_starttag(self, tag, attrs):
+            attrs = dict(attrs)
+            if tag == 'img':
+                self.images.append(attrs)
+            for name in ('href', 'src'):
+                if name in attrs and tag != 'img':
+                    self.links.append(attrs[name])
+            if tag in ('script', 'link', 'iframe'):
+                self.links.append(tag)
+
+        def handle_data(self, data):
+            self.text.append(data)
+    parsed = Page()
+    parsed.feed(open(page, encoding='utf-8').read())
+    assert parsed.links == []
+    captions = [image['alt'] for image in parsed.images]
+    for needed in ('3-D path', 'downward camera', 'distance from the vehicle to the target',
+                   "observer's estimates", 'motor commands', 'Position vs reference',
+                   'Target in the image'):
+        assert any(needed in caption for caption in captions), (needed, captions)
+    for image in parsed.images:
+        prefix = 'data:image/png;base64,'
+        assert image['src'].startswith(prefix)
+        assert base64.b64decode(image['src'][len(prefix):])[:8] == b'\x89PNG\r\n\x1a\n'
+    text = ' '.join(parsed.text)
+    for criterion in summary['criteria']:
+        assert criterion['detail'] in text
+    assert 'Performance indices' in text and 'x RMSE' in text

@@ -6,9 +6,10 @@ is complete and the recorder subscribes to every topic, sends START on ``sim/eve
 until the plant reports the scenario's duration reached, stops the nodes (the recorder last, so
 that it drains), and writes ``summary.json`` beside the bag. ``Run(..., record=False)`` starts
 no recorder (for benchmarks); the wall time from START to finished is kept in
-``Run.flight_wall_time``. The graph as it stood at START (each topic's publishing and
-subscribing nodes) goes into the summary as ``graph``: who read what, e.g. that only the plant
-and the recorder read ``/target/odom`` in a camera-only pursuit.
+``Run.flight_wall_time``. The graph (each topic's publishing and subscribing nodes, as seen at
+START and at the end of the flight, merged: discovery of the nodes' own endpoints may still run
+at START) goes into the summary as ``graph``: who read what, e.g. that only the plant and the
+recorder read ``/target/odom`` in a camera-only pursuit.
 
 A node that dies fails the run. Normally it also ends the flight at once; the nodes named in
 the environment variable ``QT_RUN_FLY_ON_DEATH`` (comma-separated, e.g. ``controller``, for
@@ -197,7 +198,7 @@ class Run:
         self.processes = {}
         self.status = None
         self.flight_wall_time = None  # [s] wall time from START to the plant's finished
-        self.graph = None  # {topic: {'publishers': [node], 'subscribers': [node]}} at START
+        self.graph = {}  # {topic: {'publishers': [node], 'subscribers': [node]}}
         self.interrupted = False
         self.problems = []
         self.warnings = []
@@ -282,19 +283,18 @@ class Run:
                 return False
         return True
 
-    def topic_graph(self, node):
-        """{topic: {'publishers': [...], 'subscribers': [...]}} of the run's nodes (not the
-        bring-up's own), /rosout and /parameter_events left out."""
+    def see_graph(self, node):
+        """Add each topic's publishing and subscribing nodes (the run's, not the bring-up's
+        own; /rosout and /parameter_events left out) to ``self.graph``."""
         own = node.get_name()
-        graph = {}
-        for topic, _ in sorted(node.get_topic_names_and_types()):
+        for topic, _ in node.get_topic_names_and_types():
             if topic in ('/rosout', '/parameter_events'):
                 continue
-            graph[topic] = {
-                role: sorted({i.node_name for i in infos(topic)} - {own})
-                for role, infos in (('publishers', node.get_publishers_info_by_topic),
-                                    ('subscribers', node.get_subscriptions_info_by_topic))}
-        return graph
+            seen = self.graph.setdefault(topic, {'publishers': [], 'subscribers': []})
+            for role, infos in (('publishers', node.get_publishers_info_by_topic),
+                                ('subscribers', node.get_subscriptions_info_by_topic)):
+                seen[role] = sorted(set(seen[role]) | {i.node_name for i in infos(topic)} - {own})
+        self.graph = dict(sorted(self.graph.items()))
 
     # -- the run -----------------------------------------------------------------------
 
@@ -313,7 +313,7 @@ class Run:
                 stable_since = None
             elif stable_since is None:
                 stable_since = time.monotonic()
-        self.graph = self.topic_graph(node)
+        self.see_graph(node)
         if self.realtime:
             self.scheduling = {name: policy_of(process.process.pid)
                                for name, process in self.processes.items()}
@@ -334,6 +334,7 @@ class Run:
             if now > wall_limit or now - last_progress > 30.0:
                 raise RunError(f'the simulation stopped advancing at step {last_step}')
         self.flight_wall_time = time.monotonic() - started
+        self.see_graph(node)
 
     def execute(self):
         """Run the scenario on a ROS domain of its own (:mod:`qt_bringup.domains`); returns the
@@ -385,7 +386,7 @@ class Run:
             summary['realtime']['scheduling'] = self.scheduling
         if self.flight_wall_time is not None:  # START to finished: the real-time factor's wall
             summary['flight_wall_time'] = round(self.flight_wall_time, 3)
-        if self.graph is not None:
+        if self.graph:
             summary['graph'] = self.graph
         with open(os.path.join(self.out_dir, 'summary.json'), 'w', encoding='utf-8') as stream:
             json.dump(summary, stream, indent=2)

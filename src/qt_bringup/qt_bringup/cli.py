@@ -1,6 +1,6 @@
 """``./qt`` subcommands (the shell script has already set the workspace up).
 
-  demo                  the headline scenario, recorded, with a short report
+  demo [--out DIR]      the headline scenario (pursuit_demo), recorded, with its report
   test [PYTEST ARGS]    the test suite
   run SCENARIO [--seed N] [--preset NAME] [--out DIR]
                [--realtime | --strict-realtime [--priority P]] [--set NODE.PARAM=VALUE ...]
@@ -17,7 +17,8 @@
   fixtures [regenerate [NAME ...]]
                         the replay fixtures of bags/fixtures/; fly them again on purpose
   report BAG [BAG ...] [--out DIR] [--after T]
-                        markdown report (indices table, plots) of recorded runs
+                        report of recorded runs: report.md with its plots, and report.html,
+                        one self-contained page (figures embedded, no network needed)
   report SWEEP_DIR [--out DIR]
                         comparison of a sweep's runs: a plot per axis, first failing values
 """
@@ -121,6 +122,19 @@ def run_scenario(args):
     return 0 if summary['outcome'] == 'passed' else 1
 
 
+def run_demo(args):
+    """``qt demo``: fly the headline scenario, then write its report beside the bag."""
+    status = run_scenario(args)
+    if status == 130 or not os.path.isdir(os.path.join(args.out, 'bag')):
+        return status
+    from qt_bringup.report import write_report
+    print('writing the report ...', file=sys.stderr)
+    markdown, page = write_report([args.out], os.path.join(args.out, 'report'))
+    print(f'report: {page} (one page, open it in a browser)\n        {markdown}',
+          file=sys.stderr)
+    return status
+
+
 def run_replay(args):
     """``qt replay RUN --node NODE``: 0 when the node publishes what was recorded, else 1."""
     from qt_bringup.bringup import parse_overrides
@@ -201,7 +215,7 @@ def run_report(args):
         return 0
     run_dir, _ = resolve_run(args.bags[0])
     out = os.path.abspath(args.out or os.path.join(os.path.dirname(run_dir), 'report'))
-    print(write_report(args.bags, out, after=args.after))
+    print('\n'.join(write_report(args.bags, out, after=args.after)))
     return 0
 
 
@@ -238,7 +252,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog='qt', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
-    demo = sub.add_parser('demo', help='run the headline scenario and report')
+    demo = sub.add_parser('demo', help='fly the headline scenario (pursuit_demo) and write '
+                                       'its report')
     demo.add_argument('--out', help='run directory (default bags/<scenario>-<time>)')
     sub.add_parser('test', help='run the test suite (pytest; further arguments go to pytest)')
     run = sub.add_parser('run', help='run a scenario')
@@ -313,8 +328,8 @@ def main(argv=None):
                     print(f'{"":26s}- {describe(kind, spec)}')
             return 0
         if args.command == 'demo':
-            args = run.parse_args([DEMO_SCENARIO] + (['--out', args.out] if args.out else []))
-            return run_scenario(args)
+            return run_demo(run.parse_args([DEMO_SCENARIO, '--out', os.path.abspath(
+                args.out or default_out_dir(DEMO_SCENARIO))]))
         if args.command == 'run':
             return run_scenario(args)
         if args.command == 'sweep':

@@ -3,7 +3,9 @@
 The report holds the indices table (IAE, ISE, ITAE, ITSE, RMSE per axis; see ``metrics``), a
 total-variation table of the control inputs, and PNG plots in the style of the thesis's figures
 with every run overlaid: position per axis against its reference, attitude (roll, pitch, yaw from
-the quaternion) and the control inputs (thrust u1, torques u2-u4).
+the quaternion) and the control inputs (thrust u1, torques u2-u4). Each run also gets the
+figures of :mod:`qt_bringup.report_page`, which writes the whole report again as one
+self-contained HTML page.
 """
 import json
 import math
@@ -197,34 +199,75 @@ def track_signals(messages):
 
 
 def write_report(bags, out_dir, after=0.0):
-    """Write ``out_dir/report.md`` and its PNGs for the runs ``bags``; returns the .md path.
+    """Write ``out_dir/report.md`` with its PNGs, and ``out_dir/report.html`` (one
+    self-contained page, :mod:`qt_bringup.report_page`), for the runs ``bags``; returns the
+    paths (markdown, html).
 
     ``bags``: run directories or their ``bag/`` directories. Indices count samples stamped at
     or after ``after`` [s]; the plots show the whole runs.
     """
     from qt_bringup.bag_reader import read_messages
+    from qt_bringup import report_page
     if not bags:
         raise ValueError('no bag given')
     runs = []
+    os.makedirs(out_dir, exist_ok=True)
     for bag in bags:
         run_dir, bag_dir = resolve_run(bag)
-        messages = read_messages(bag_dir, STATE_TOPICS)
+        messages = read_messages(bag_dir, STATE_TOPICS + report_page.PAGE_TOPICS)
         runs.append({'run_dir': run_dir, 'bag_dir': bag_dir, 'info': run_info(run_dir),
+                     'summary': _summary(run_dir), 'messages': messages,
                      'metrics': qm.metrics_from_messages(messages, after),
                      'tracking': qm.tracking_signals(messages),
                      'controls': qm.control_signals(messages),
                      'tracks': track_signals(messages)})
-    for run, label in zip(runs, _labels(runs)):
+    for k, (run, label) in enumerate(zip(runs, _labels(runs))):
         run['label'] = label
-    os.makedirs(out_dir, exist_ok=True)
+        run['figures'] = report_page.run_figures(run, run.pop('messages'), out_dir,
+                                                 f'run{k + 1}_')
     plots = _plots(runs, out_dir)
+    tables = _tables(runs, after)
 
-    lines = ['# Flight report', '',
-             'Errors are state minus reference (state: /sim/ground_truth, else /odom), per axis '
-             'x, y, z [m] and yaw [rad]. IAE = int |e| dt, ISE = int e^2 dt, '
-             'ITAE = int tau |e| dt, ITSE = int tau e^2 dt (trapezoidal rule, tau = time since '
-             f'the start of the window), RMSE = sqrt(mean e^2). Window: samples at t >= '
-             f'{after:g} s.', '', '## Performance indices', '']
+    lines = ['# Flight report']
+    for title, text, header, rows in tables:
+        lines += ['', f'## {title}', '', text, ''] + markdown_table(header, rows)
+    lines += ['', '## Runs', '']
+    for run in runs:
+        outcome = run['info']['outcome']
+        lines.append(f"- {run['label']}: `{run['bag_dir']}`"
+                     + (f' (outcome: {outcome})' if outcome else ''))
+    lines += ['', '## Plots', '']
+    for name, title in PLOT_TITLES:
+        if name in plots:
+            lines += [f'### {title}', '', f'![{title}]({os.path.basename(plots[name])})', '']
+    for run in runs:
+        for name, (path, caption) in run['figures'].items():
+            lines += [f"### {run['label']}: {name}", '', caption, '',
+                      f'![{name}]({os.path.basename(path)})', '']
+    path = os.path.join(out_dir, 'report.md')
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write('\n'.join(lines) + '\n')
+    page = report_page.write_page(
+        runs, tables, [(plots[name], title) for name, title in PLOT_TITLES if name in plots],
+        out_dir)
+    return path, page
+
+
+PLOT_TITLES = (('position', 'Position vs reference'), ('attitude', 'Attitude'),
+               ('inputs', 'Control inputs'),
+               ('target_track', 'Target in the image: raw vs Kalman'))
+
+
+def _summary(run_dir):
+    try:
+        with open(os.path.join(run_dir, 'summary.json'), encoding='utf-8') as stream:
+            return json.load(stream)
+    except (OSError, ValueError):
+        return None
+
+
+def _tables(runs, after):
+    """[(title, explanation, header, rows)]: the indices and the total variation."""
     header = ['run', 'scenario', 'law', 'mode', 'observer', 'state', 'window [s]']
     for axis in qm.AXES:
         header += [f'{axis} {index.upper()}' for index in qm.INDICES]
@@ -237,11 +280,12 @@ def write_report(bags, out_dir, after=0.0):
         for axis in qm.AXES:
             row += [m['axes'].get(axis, {}).get(index) for index in qm.INDICES]
         rows.append(row)
-    lines += markdown_table(header, rows)
-
-    lines += ['', '## Total variation of the control inputs', '',
-              'TV = sum |u_{k+1} - u_k| of thrust u1 [N] and torques u2-u4 [N m]; '
-              '"total" is nominal + compensation.', '']
+    indices = ('Performance indices',
+               'Errors are state minus reference (state: /sim/ground_truth, else /odom), per '
+               'axis x, y, z [m] and yaw [rad]. IAE = int |e| dt, ISE = int e^2 dt, '
+               'ITAE = int tau |e| dt, ITSE = int tau e^2 dt (trapezoidal rule, tau = time '
+               'since the start of the window), RMSE = sqrt(mean e^2). Window: samples at '
+               f't >= {after:g} s.', header, rows)
     header = ['run', 'scenario', 'law', 'mode', 'effort'] + \
         ['TV u1 thrust', 'TV u2 torque x', 'TV u3 torque y', 'TV u4 torque z']
     rows = []
@@ -250,20 +294,7 @@ def write_report(bags, out_dir, after=0.0):
         for source, tv in run['metrics']['tv'].items():
             rows.append([run['label'], info['scenario'], info['law'], info['mode'], source] +
                         [tv[key] for key in qm.INPUTS])
-    lines += markdown_table(header, rows)
-
-    lines += ['', '## Runs', '']
-    for run in runs:
-        outcome = run['info']['outcome']
-        lines.append(f"- {run['label']}: `{run['bag_dir']}`"
-                     + (f' (outcome: {outcome})' if outcome else ''))
-    lines += ['', '## Plots', '']
-    for name, title in (('position', 'Position vs reference'), ('attitude', 'Attitude'),
-                        ('inputs', 'Control inputs'),
-                        ('target_track', 'Target in the image: raw vs Kalman')):
-        if name in plots:
-            lines += [f'### {title}', '', f'![{title}]({os.path.basename(plots[name])})', '']
-    path = os.path.join(out_dir, 'report.md')
-    with open(path, 'w', encoding='utf-8') as stream:
-        stream.write('\n'.join(lines) + '\n')
-    return path
+    variation = ('Total variation of the control inputs',
+                 'TV = sum |u_{k+1} - u_k| of thrust u1 [N] and torques u2-u4 [N m]; "total" '
+                 'is nominal + compensation.', header, rows)
+    return [indices, variation]

@@ -160,7 +160,8 @@ def summarize(scenario, bag_dir, problems=(), interrupted=False, wall_time=None,
     run's problems include :func:`lockstep_problems`; a real-time run has a ``realtime``
     section, and what it did not keep up with under ``warnings`` (problems with
     ``strict_realtime``), after the bring-up's own ``warnings``."""
-    summary = {'scenario': scenario['name'], 'seed': scenario['seed'],
+    summary = {'scenario': scenario['name'], 'description': scenario.get('description', ''),
+               'seed': scenario['seed'],
                'preset': scenario.get('preset', DEFAULT_PRESET),
                'duration': scenario['duration'], 'bag': bag_dir,
                'wall_time': _round(wall_time, 2), 'problems': list(problems),
