@@ -25,12 +25,13 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # ./qt bench loa
 from baseline import baseline_ops_per_s, machine, use_source_tree  # noqa: E402
 
 use_source_tree('qt_sim', 'qt_control', 'qt_common')
+from qt_common.camera import DownwardCamera, ImageTrack  # noqa: E402
 from qt_common.conventions import quaternion_from_euler  # noqa: E402
 from qt_common.state import VehicleState  # noqa: E402
 from qt_common.vehicle import load_vehicle  # noqa: E402
 from qt_control.finite_time import FiniteTimeSlidingMode  # noqa: E402
 from qt_control.hyperbolic import HyperbolicSaturation  # noqa: E402
-from qt_control.ibvs import ImageBasedVisualServoing, ImageTrack  # noqa: E402
+from qt_control.ibvs import ImageBasedVisualServoing  # noqa: E402
 from qt_control.law import Reference  # noqa: E402
 from qt_control.linear_feedback import LinearFeedback  # noqa: E402
 from qt_control.quaternion_backstepping import QuaternionBackstepping  # noqa: E402
@@ -64,9 +65,9 @@ def _laws(vehicle):
         'hyperbolic': HyperbolicSaturation(vehicle),
         'quaternion_backstepping': QuaternionBackstepping(vehicle),
         'finite_time': FiniteTimeSlidingMode(vehicle),
-        'ibvs': ImageBasedVisualServoing(vehicle, (camera.fx, camera.fy),
-                                         (camera.cx, camera.cy), R_BODY_OPTICAL,
-                                         camera_offset=camera.offset_body, target_height=0.1),
+        'ibvs': ImageBasedVisualServoing(vehicle, DownwardCamera(
+            (camera.fx, camera.fy), (camera.cx, camera.cy), R_BODY_OPTICAL,
+            camera.offset_body, 0.1)),
         'linear_feedback': LinearFeedback(vehicle),
     }
 

@@ -228,3 +228,10 @@ def test_a_target_never_seen_cannot_be_judged():
     [(_, held, detail)] = evaluate(check_success({'target_detected': {'at_least': 0.5}}),
                                    messages, figures, [])
     assert not held and 'never detected' in detail
+
+
+def test_a_fault_window_without_a_rotor_loss_cannot_be_judged():
+    messages, figures = pursuit(0.05)
+    success = check_success({'target_distance': {'rms_below': 0.15, 'fault_rms_below': 0.25}})
+    [(_, held, detail)] = evaluate(success, messages, figures, [{'t': 1.0, 'kind': 'push'}])
+    assert not held and 'needs a rotor_loss event' in detail

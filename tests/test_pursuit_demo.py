@@ -1,8 +1,9 @@
 """The headline run, pursuit_demo: camera-only pursuit of the ground robot through a gust, a
 30 % rotor fault and a push, with the UDE, the fault observer and the thesis's QP.
 
-Flown twice and read back from the bags: as the file is (36 s simulated) and with
-``allocator.mode=clip`` up to 29 s (past the push at 25 s), which must track worse.
+Flown once as the file is (36 s simulated) and read back from the bag. The opt-in test flies
+it again with ``allocator.mode=clip`` up to 29 s (past the push at 25 s), which must track
+worse (`./qt test --opt-in -m opt_in tests/test_pursuit_demo.py`).
 """
 import base64
 from html.parser import HTMLParser
@@ -11,7 +12,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import qt_runs
+from conftest import qt_run
 from qt_bringup.bag_reader import odometry_positions, read_messages, stamps
 
 TOPICS = ['/target/track', '/target/odom', '/sim/ground_truth', '/motors/command',
@@ -20,19 +21,23 @@ FAULT, PUSH = 14.0, 25.0   # [s] the scenario's rotor_loss and push
 CLIP_END = PUSH + 4.0      # [s] the clip flight's duration
 
 
+def fly(root, mode, *extra):
+    """(CompletedProcess, summary, decoded messages) of pursuit_demo flown with ``extra``."""
+    out = root / mode
+    result = qt_run('pursuit_demo', '--out', str(out), *extra)
+    summary = json.loads((out / 'summary.json').read_text())
+    return result, summary, read_messages(out / 'bag', TOPICS)
+
+
 @pytest.fixture(scope='module')
 def flights(tmp_path_factory):
-    root = tmp_path_factory.mktemp('pursuit')
-    runs = {'thesis_qp': (), 'clip': ('--set', 'allocator.mode=clip', '--set',
-                                     f'plant.duration={CLIP_END}')}
-    results = qt_runs(*(('pursuit_demo', '--out', str(root / mode), *extra)
-                        for mode, extra in runs.items()))
-    flown = {}
-    for mode, result in zip(runs, results):
-        out = root / mode
-        summary = json.loads((out / 'summary.json').read_text())
-        flown[mode] = (result, summary, read_messages(out / 'bag', TOPICS))
-    return flown
+    return {'thesis_qp': fly(tmp_path_factory.mktemp('pursuit'), 'thesis_qp')}
+
+
+@pytest.fixture(scope='module')
+def clipped(tmp_path_factory):
+    return fly(tmp_path_factory.mktemp('pursuit_clip'), 'clip', '--set', 'allocator.mode=clip',
+               '--set', f'plant.duration={CLIP_END}')
 
 
 def horizontal_distance(messages):
@@ -104,11 +109,12 @@ def test_the_fault_is_named_and_the_qp_meets_the_motor_bounds(flights):
     assert throttle.min() >= 0.0 and throttle.max() <= 1.0  # ... and the QP keeps them in
 
 
-def test_clipping_the_motor_commands_instead_of_the_qp_tracks_worse(flights):
+@pytest.mark.opt_in
+def test_clipping_the_motor_commands_instead_of_the_qp_tracks_worse(flights, clipped):
     """Same file, allocator.mode=clip: from the fault to 29 s the vehicle strays further from
     the robot (measured: 0.111 m RMS after acquisition with the QP, 0.315 m clipped)."""
-    qp, clip = flights['thesis_qp'][2], flights['clip'][2]
-    clip_summary = flights['clip'][1]
+    qp, clip = flights['thesis_qp'][2], clipped[2]
+    clip_summary = clipped[1]
 
     def rms_from_fault(messages):
         t, gap = horizontal_distance(messages)

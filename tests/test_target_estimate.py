@@ -119,8 +119,10 @@ def test_a_track_whose_ray_misses_the_plane_is_no_measurement():
     upside_down = VehicleState(0, (0.0, 0.0, 1.5), (0.0,) * 3,
                                quaternion_from_euler(math.pi, 0.0, 0.0), (0.0,) * 3)
     assert not estimator.update(upside_down, ImageTrack(0, True, 0, 0, 0, 0, 160.0, 120.0))
-    assert not estimator.update(upside_down._replace(quaternion=(1.0, 0.0, 0.0, 0.0)),
-                                ImageTrack(0, True, 160.0, 120.0, 0, 0, math.nan, 120.0))
+    level = upside_down._replace(quaternion=(1.0, 0.0, 0.0, 0.0))
+    assert not estimator.update(level, ImageTrack(0, True, 160.0, 120.0, 0, 0, math.nan, 120.0))
+    assert not estimator.update(level._replace(position=(math.nan, 0.0, 1.5)),
+                                ImageTrack(0, True, 0, 0, 0, 0, 160.0, 120.0))
     assert not estimator.acquired
 
 

@@ -74,6 +74,13 @@ def stamps(messages):
     return np.array([stamp_to_ns(m.header.stamp) for m in messages], dtype=float) / 1e9
 
 
+def first_detection(tracks):
+    """The stamp [s] of the first qt_msgs/TargetTrack of ``tracks`` with the target detected
+    (the acquisition), or None."""
+    detected = np.flatnonzero([m.detected for m in tracks])
+    return float(stamps(tracks)[detected[0]]) if detected.size else None
+
+
 def state_messages(messages):
     """The recorded vehicle states of decoded ``messages``: the true state (/sim/ground_truth)
     when the plant published it, else /odom (noisy); [] if neither."""

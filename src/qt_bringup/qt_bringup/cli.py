@@ -129,7 +129,11 @@ def run_demo(args):
         return status
     from qt_bringup.report import write_report
     print('writing the report ...', file=sys.stderr)
-    markdown, page = write_report([args.out], os.path.join(args.out, 'report'))
+    try:
+        markdown, page = write_report([args.out], os.path.join(args.out, 'report'))
+    except (OSError, ValueError, KeyError) as error:  # the flight's verdict stands
+        print(f'qt demo: the report could not be written: {error!r}', file=sys.stderr)
+        return status or 1
     print(f'report: {page} (one page, open it in a browser)\n        {markdown}',
           file=sys.stderr)
     return status

@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-from qt_bringup.bag_reader import odometry_positions, stamps, state_messages, tilts_deg
+from qt_bringup.bag_reader import first_detection, odometry_positions, stamps, state_messages
+from qt_bringup.bag_reader import tilts_deg
 
 MODE_NAMES = ('SAFE', 'EMERGENCY', 'SAFE_ZONE', 'LANDING', 'LANDED')  # qt_msgs/SupervisorState
 
@@ -192,14 +193,13 @@ def evaluate(success, messages, figures, events=()):
 
 def _start(kind, spec, events):
     """The time [s] a criterion counts from: the first event, for fault_named the first loss of
-    its rotor, for target_distance the first rotor_loss (t = 0 without any)."""
+    its rotor (else the first event), for target_distance the first rotor_loss (None without
+    one); t = 0 without events."""
     losses = [e for e in events if e.get('kind') == 'rotor_loss' and (
         kind != 'fault_named' or e.get('rotor') == spec['rotor'])]
-    if kind in ('fault_named', 'target_distance') and losses:
-        events = losses
-    elif kind == 'target_distance':
-        events = ()
-    return min((float(e['t']) for e in events), default=0.0)
+    if kind == 'target_distance':
+        return min((float(e['t']) for e in losses), default=None)
+    return min((float(e['t']) for e in losses or events), default=0.0)
 
 
 class _Missing(Exception):
@@ -344,13 +344,12 @@ def _motors_saturated(spec, messages, figures, start):
 
 
 def _acquisition(messages):
-    """(tracks, their stamps [s], the stamp of the first detection)."""
+    """(detected flags, stamps [s] of the tracks, the stamp of the first detection)."""
     tracks = _need(messages, '/target/track')
-    t = stamps(tracks)
-    detected = np.array([m.detected for m in tracks], dtype=bool)
-    if not detected.any():
+    acquired = first_detection(tracks)
+    if acquired is None:
         raise _Missing('the target was never detected')
-    return detected, t, float(t[np.argmax(detected)])
+    return np.array([m.detected for m in tracks], dtype=bool), stamps(tracks), acquired
 
 
 def _target_detected(spec, messages, figures, start):
@@ -367,11 +366,15 @@ def _target_distance(spec, messages, figures, start):
     t_target, target = odometry_positions(_need(messages, '/target/odom'))
     gap = np.hypot(*(position[:, i] - np.interp(t, t_target, target[:, i]) for i in (0, 1)))
     after = gap[t >= acquired]
+    if not after.size:
+        raise _Missing('no vehicle state after the acquisition')
     rms = float(np.sqrt(np.mean(after ** 2)))
     held = rms < spec['rms_below']
     detail = (f'horizontal distance RMS {rms:.3f} m after acquisition at {acquired:.2f} s '
               f'(limit {spec["rms_below"]:g} m)')
     if spec['fault_rms_below'] is not None:
+        if start is None:
+            raise _Missing('fault_rms_below needs a rotor_loss event')
         window = gap[(t >= max(start, acquired)) & (t < start + spec['fault_window'])]
         if not window.size:
             raise _Missing('no sample in the window after the fault')

@@ -17,6 +17,8 @@ import os
 import numpy as np
 import yaml
 
+from qt_bringup.bag_reader import first_detection
+
 PAGE_TOPICS = ['/target/odom', '/observer/disturbance', '/observer/rotor_faults',
                '/motors/command', '/supervisor/state']
 CAMERA_TOPIC = '/camera/image_raw'
@@ -108,12 +110,14 @@ def tracker_params(run_dir):
 
 
 def camera_views(run_dir, bag_dir, instants):
-    """[(t, image, Track, recorded raw centroid or None)] at the frames nearest ``instants``
-    [s]: the tracker's core replayed over every recorded frame with the run's parameters."""
+    """[(t, image, Track)] at the frames nearest ``instants`` [s]: the tracker's core
+    replayed over every recorded frame with the run's parameters."""
     from qt_bringup.bag_reader import read_messages, stamps
     from qt_vision.tracker import TargetTracker, decode_image
+    if not instants or not os.path.exists(os.path.join(run_dir, 'params', 'tracker.yaml')):
+        return []
     images = read_messages(bag_dir, [CAMERA_TOPIC]).get(CAMERA_TOPIC) or []
-    if not images or not os.path.exists(os.path.join(run_dir, 'params', 'tracker.yaml')):
+    if not images:
         return []
     t = stamps(images)
     wanted = sorted({int(np.argmin(np.abs(t - instant))) for instant in instants})
@@ -134,9 +138,8 @@ def _views_instants(messages, events, duration):
     tracks = messages.get('/target/track') or []
     if not tracks:
         return []
-    t = stamps(tracks)
-    detected = np.flatnonzero([m.detected for m in tracks])
-    instants = [float(t[detected[0]]) + 0.5] if detected.size else [float(t[0])]
+    acquired = first_detection(tracks)
+    instants = [acquired + 0.5] if acquired is not None else [float(stamps(tracks)[0])]
     instants += [when + 0.5 for when, _ in events if when + 0.5 < duration]
     instants += list(np.linspace(instants[0], duration, CAMERA_VIEWS + 2)[1:-1])
     return sorted(instants[:CAMERA_VIEWS])
@@ -147,7 +150,7 @@ def run_figures(run, messages, out_dir, prefix):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    from qt_bringup.bag_reader import odometry_positions
+    from qt_bringup.bag_reader import odometry_positions, stamps
     figures = {}
 
     def finish(fig, name, caption):
@@ -192,18 +195,32 @@ def run_figures(run, messages, out_dir, prefix):
                                  squeeze=False)
         axes = axes[:, 0]
         t, e = tracking['t'], tracking['error']
+        clipped = None
         if target:  # the distance that matters first, when there is a target
             gap = np.hypot(*(tracking['position'][:, i] - np.interp(t, t_target, p_target[:, i])
                              for i in (0, 1)))
             axes[0].plot(t, gap, color='tab:red')
             axes[0].set_ylabel('to the target,\nhorizontal [m]')
+            acquired = first_detection(messages.get('/target/track') or [])
+            if acquired is not None:
+                axes[0].axvline(acquired, color='tab:green', linewidth=1.0)
+                axes[0].annotate('acquired', (acquired, 0.5), xycoords=('data', 'axes fraction'),
+                                 rotation=90, fontsize=7, va='center', ha='right',
+                                 color='tab:green')
+                after = gap[t >= acquired]
+                top = max(0.3, 1.5 * float(np.percentile(after, 95))) if after.size else None
+                if top is not None and top < gap.max():
+                    axes[0].set_ylim(0.0, top)
+                    clipped = top
         axes[-1].plot(t, np.linalg.norm(e[:, :3], axis=1), color='tab:blue')
         axes[-1].set_ylabel('|position error|\nto the reference [m]')
         for ax in axes:
             ax.grid(True, alpha=0.3)
         axes[-1].set_xlabel('t [s]')
         _mark_events(axes, events, spans)
-        finish(fig, 'errors', ('The horizontal distance from the vehicle to the target, and the '
+        finish(fig, 'errors', ('The horizontal distance from the vehicle to the target (green: '
+                               'acquisition' + (f'; axis cut at {clipped:.2f} m to show the '
+                                                'tracking' if clipped else '') + '), and the '
                                if target else 'The ') + 'position error (state minus the '
                'reference it was given; an MPC reference leads the vehicle by design); dashed '
                'lines: scheduled events, shaded: gusts.')
@@ -233,7 +250,6 @@ def run_figures(run, messages, out_dir, prefix):
 
     commands = messages.get('/motors/command') or []
     if commands:  # motor commands against their bounds
-        from qt_bringup.bag_reader import stamps
         t = stamps(commands)
         u = np.array([m.command for m in commands], dtype=float)
         saturated = np.array([m.saturated for m in commands], dtype=bool)
@@ -258,7 +274,10 @@ def run_figures(run, messages, out_dir, prefix):
     views = camera_views(run['run_dir'], run['bag_dir'],
                          _views_instants(messages, events, duration))
     if views:
-        fig, axes = plt.subplots(1, len(views), figsize=(3.2 * len(views), 3.0), squeeze=False)
+        recorded = {round(ti * 1e9): (m.raw_u, m.raw_v) if m.detected else None
+                    for ti, m in zip(stamps(messages['/target/track']),
+                                     messages['/target/track'])}
+        fig, axes = plt.subplots(1, len(views), figsize=(3.8 * len(views), 3.3), squeeze=False)
         for ax, (t, image, track) in zip(axes[0], views):
             ax.imshow(image, cmap='gray', vmin=0, vmax=255)
             if len(track.corners):
@@ -266,13 +285,17 @@ def run_figures(run, messages, out_dir, prefix):
                            edgecolors='lime', linewidths=0.8)
             if all(math.isfinite(v) for v in track.raw_centroid):
                 ax.scatter(*track.raw_centroid, marker='+', s=120, color='red', linewidths=1.5)
+            if recorded.get(round(t * 1e9)) is not None:
+                ax.scatter(*recorded[round(t * 1e9)], marker='x', s=60, color='deepskyblue',
+                           linewidths=1.0)
             state = 'detected' if track.detected else track.reason_code.replace('_', ' ')
             ax.set_title(f't = {t:.2f} s: {state}', fontsize=9)
             ax.set_axis_off()
         finish(fig, 'camera', "The downward camera at a few instants (after acquisition and "
                               "after each event): the tracker's kept corners (green) and the "
-                              'centroid (4.21) (red), from its core replayed over the recorded '
-                              'frames.')
+                              "centroid (4.21) (red +), from its core replayed over the recorded "
+                              'frames, and the centroid the run recorded on /target/track '
+                              '(blue x; on the red + when the replay agrees).')
     return figures
 
 
@@ -339,9 +362,10 @@ def write_page(runs, tables, plots, out_dir):
         body += [f'<h2>{html.escape(title)}</h2>', f'<p>{html.escape(text)}</p>',
                  _table(header, rows)]
     if plots:
-        body.append('<h2>All runs overlaid</h2>')
+        body.append('<h2>' + ('All runs overlaid' if len(runs) > 1 else 'Time plots') + '</h2>')
         body += [_figure(path, caption) for path, caption in plots]
     page = ('<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+            '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
             '<title>Flight report</title>\n<style>' + STYLE + '</style>\n</head>\n<body>\n'
             + '\n'.join(body) + '\n</body>\n</html>\n')
     path = os.path.join(out_dir, 'report.html')

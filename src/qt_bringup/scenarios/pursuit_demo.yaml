@@ -8,7 +8,7 @@
 # controller flies the MPC's references with the linear state feedback (5.3) the MPC's model
 # is built on. No node but the plant and the recorder reads target/odom. The UDE observer and
 # the rotor-fault observer (chapter 5) run, the allocator is the thesis's QP. Disturbances:
-# a 5 m/s gust along +x, a 30 % loss of effectiveness of rotor M1, then a push.
+# a 5 m/s gust along +x, a 30 % loss of effectiveness of rotor M1, then a 1.1 N s push.
 # Why the MPC's references and not IBVS (4.29): the MPC plans ahead on a prediction, so the
 # robot's velocity and turn are fed forward, and a lost robot is flown after along its
 # prediction; IBVS acts on the image error of the last frame and has no place for either.
@@ -50,4 +50,4 @@ success:
   target_distance: {rms_below: 0.15, fault_rms_below: 0.25, fault_window: 5.0,
                     source: "ours (issue #18)"}
   fault_named: {rotor: 1, by: 0.5, loe: 0.3, loe_tolerance: 0.1, source: "Fig. 5.18 (ours: 0.5 s, 0.1)"}
-  motors_saturated: {value: true, after: 0.0, source: "ours: the QP at work"}
+  motors_saturated: {value: true, after: 8.0, source: "ours: the gust and the push saturate (the QP at work)"}

@@ -76,7 +76,8 @@ class ImageBasedVisualServoing:
     camera : qt_common.camera.DownwardCamera
     gains : ImageServoGains
 
-    Call :meth:`set_track` with each new :class:`qt_common.camera.ImageTrack`, :meth:`update` every step.
+    Call :meth:`set_track` with each new :class:`qt_common.camera.ImageTrack`, :meth:`update`
+    every step.
     """
 
     name = 'ibvs'

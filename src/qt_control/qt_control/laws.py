@@ -3,8 +3,8 @@
 Every law is built as ``Law(vehicle, gains=gains, **extra)``; its gains are a frozen dataclass
 whose fields become the node parameters ``<law>.<field>`` (see config/controller.yaml). A
 field that is itself a dataclass (ibvs's ``attitude``) keeps its default. ``extra`` is empty
-except for ``ibvs``, which also takes the camera (focal_length, principal_point,
-rotation_body_camera, camera_offset, target_height; the controller's ``camera.*`` parameters).
+except for ``ibvs``, which also takes ``camera``, a :class:`qt_common.camera.DownwardCamera`
+(the controller's ``camera.*`` parameters).
 """
 from qt_control.backstepping import LinearBackstepping, LinearBacksteppingGains
 from qt_control.backstepping import NonlinearBackstepping, NonlinearBacksteppingGains

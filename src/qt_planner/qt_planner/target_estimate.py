@@ -123,7 +123,8 @@ class TargetEstimator:
         if seen is None:
             return None
         (dx, dy), _ = seen
-        return state.position[0] + dx, state.position[1] + dy
+        measured = (state.position[0] + dx, state.position[1] + dy)
+        return measured if all(math.isfinite(v) for v in measured) else None
 
     def update(self, state, track):
         """Fold in one :class:`qt_common.camera.ImageTrack` seen from ``state`` (the vehicle at
@@ -141,7 +142,7 @@ class TargetEstimator:
             cov = f @ self.p @ f.T + q
             innovation = np.asarray(measured) - x[:, 0]
             s = cov[:, 0, 0] + p.position_noise ** 2
-            if np.any(np.abs(innovation) > p.gate * np.sqrt(s)):
+            if not np.all(np.abs(innovation) <= p.gate * np.sqrt(s)):  # NaN: refused too
                 self.refused += 1
                 if self.refused < p.max_refused:
                     return False
@@ -174,9 +175,10 @@ class TargetEstimator:
         return max(-bound, min(bound, (vx * ay - vy * ax) / speed2))
 
     def prediction(self, stamp, offset=(0.0, 0.0, 0.0)):
-        """The :class:`TurningTarget` at time ``stamp`` [ns], shifted by ``offset`` [m] from the
-        target's top (None before the first detection); after coast_time without the target,
-        the target standing where the coasting ended."""
+        """The :class:`TurningTarget` to plan on at ``stamp`` [ns], shifted by ``offset`` [m]
+        from the target's top (None before the first detection). Up to coast_time after the
+        last measurement it turns on over the whole horizon (a prediction ahead of a target
+        seen a moment ago); later, the target stands where the coasting ended."""
         if self.stamp is None:
             return None
         t0 = self.stamp * 1e-9

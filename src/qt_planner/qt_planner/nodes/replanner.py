@@ -98,9 +98,10 @@ class Replanner(LockstepNode, Node):
                          'track (target/track)', choices=('odom', 'track'))
         offset = declare_vector(self, 'target_offset', [0.0, 0.0, 0.0],
                                 "added to the target's position (e.g. a height above it)", 'm')
-        target_period = declare(self, 'target_period_steps', 5,
-                                'the target comes every this many control steps', 'steps',
-                                1, 10000)
+        target_period = declare(self, 'target_period_steps', 17 if source == 'track' else 5,
+                                'the target comes every this many control steps (defaults: '
+                                "target/odom at 100 Hz, the camera's 30 Hz, at 500 Hz)",
+                                'steps', 1, 10000)
         self.offset = tuple(offset)
         self.estimator = None
         if source == 'track':
@@ -167,8 +168,9 @@ class Replanner(LockstepNode, Node):
         self.subscribe_trigger(Odometry, 'odom', qos.LOCKSTEP)
         # best effort: matches any publisher (a tool's volatile one, a latched one)
         self.create_subscription(PoseStamped, 'goal', self.on_goal, qos.SENSOR)
-        if self.estimator is not None:
-            self.subscribe_input('target', TargetTrack, 'target/track', qos.LOCKSTEP)
+        if self.estimator is not None:  # a dead tracker: no track, the estimate coasts
+            self.subscribe_input('target', TargetTrack, 'target/track',
+                                 qos.LIVELY if lockstep else qos.LOCKSTEP)
         elif self.follow_target:
             self.subscribe_input('target', Odometry, 'target/odom', qos.LOCKSTEP)
         self.get_logger().info(
@@ -227,7 +229,6 @@ class Replanner(LockstepNode, Node):
                 prediction = self.target_now(stamp, target)
             else:
                 prediction = None
-            self.predicted = prediction if self.estimator is not None else None
             if self.followed is not None:
                 plan = self.planner.plan(t, state, target=self.followed)
             elif prediction is not None:
@@ -241,19 +242,24 @@ class Replanner(LockstepNode, Node):
                                     throttle_duration_sec=1.0)
             return
         self.plan = plan
+        self.predicted = prediction if self.estimator is not None else None
         if not plan.feasible:
             self.get_logger().warn(f'MPC QP infeasible at t = {t:.3f} s: state bounds softened',
                                    throttle_duration_sec=1.0)
         self.plan_pub.publish(self.path(stamp, plan))
 
     def fold_in(self, odom, msg):
-        """Fold a new target/track into the estimate, seen from the vehicle's ``odom``."""
+        """Fold a new target/track into the estimate, seen from the vehicle's ``odom`` of this
+        step (in lockstep, the image's own time; in real time, the latest odom)."""
         track = image_track(msg)
         if track.stamp == self.track_stamp:
             return
         self.track_stamp = track.stamp
+        state = state_from_odometry(odom)
+        if not is_finite_state(state):
+            return  # replan refuses this odom with an error log
         first = not self.estimator.acquired
-        if self.estimator.update(state_from_odometry(odom), track) and first:
+        if self.estimator.update(state, track) and first:
             self.get_logger().info(f'target acquired at t = {track.stamp / 1e9:.3f} s')
 
     def target_now(self, stamp, msg):
