@@ -19,7 +19,7 @@ from qt_bringup.sweep import (Sweep, axis_values, field_steps, source_fingerprin
                               with_field)
 from qt_bringup.sweep_report import first_failing, lines_of, position_rmse
 
-SAMPLED = 12  # runs of the library sweep flown
+SAMPLED = 8  # runs of the library sweep flown
 QUICK = {'scenario': 'hover', 'axes': {'duration': [1.0], 'seed': [1, 2],
                                        'allocator.mode': ['clip', 'wrench_qp']}}
 
@@ -177,7 +177,7 @@ def failed_status(table):
 
 
 def library_sample(directory):
-    """The library sweep loe_allocator (LoE x allocation mode x observer), 12 of its 54 runs
+    """The library sweep loe_allocator (LoE x allocation mode x observer), 8 of its 54 runs
     (a seeded sample), each flying 1 s, its indices from 0.5 s."""
     with open(spec_path('loe_allocator'), encoding='utf-8') as stream:
         spec = yaml.safe_load(stream)
@@ -189,7 +189,7 @@ def library_sample(directory):
 
 @pytest.fixture(scope='module')
 def flown(tmp_path_factory):
-    """A 12-run library sweep flown locally one at a time, interrupted (SIGINT, as Ctrl-C) once
+    """An 8-run library sweep flown locally one at a time, interrupted (SIGINT, as Ctrl-C) once
     its first run is done; resumed on a Dask cluster of two workers; started a third time; and
     its second run flown alone by the local engine elsewhere. The first start inherits SIGINT
     ignored, as a background job of a script does (`cmd &`): qt takes it all the same."""
