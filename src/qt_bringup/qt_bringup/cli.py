@@ -16,6 +16,10 @@
                         compare what it publishes with the recording (exit 0: identical)
   fixtures [regenerate [NAME ...]]
                         the replay fixtures of bags/fixtures/; fly them again on purpose
+  node list | topic list [-t] | topic echo TOPIC [--once] [--field F] | topic hz TOPIC
+  param list NODE | param get NODE NAME | param set NODE NAME VALUE   [--domain D]
+                        ros2-like tools on a running graph (qt_bringup.live)
+  bag info BAG          a bag's duration, topics, types and counts
   report BAG [BAG ...] [--out DIR] [--after T]
                         report of recorded runs: report.md with its plots, and report.html,
                         one self-contained page (figures embedded, no network needed)
@@ -32,6 +36,7 @@ import sys
 
 from qt_bringup.criteria import describe
 from qt_bringup.domains import DomainError
+from qt_bringup.live import LiveError
 from qt_bringup.scenario import (DEFAULT_PRESET, ScenarioError, library, load_scenario,
                                  preset_parameters)
 from qt_bringup.scheduling import FLIGHT_PRIORITY, MAX_PRIORITY
@@ -120,6 +125,43 @@ def run_scenario(args):
     if summary['outcome'] == 'interrupted':
         return 130
     return 0 if summary['outcome'] == 'passed' else 1
+
+
+def add_live_commands(sub):
+    """``node list``, ``topic list|echo|hz``, ``param list|get|set`` (qt_bringup.live)."""
+    from qt_bringup import live
+
+    def command(group, name, function, help_text):
+        parser = group.add_parser(name, help=help_text)
+        parser.add_argument('--domain', type=int, help='ROS domain of the graph (default: '
+                                                       'ROS_DOMAIN_ID, else the only run going)')
+        parser.set_defaults(live=function)
+        return parser
+    nodes = sub.add_parser('node', help='nodes of a running graph').add_subparsers(
+        dest='node_command', required=True)
+    command(nodes, 'list', live.node_list, 'the nodes')
+    topics = sub.add_parser('topic', help='topics of a running graph').add_subparsers(
+        dest='topic_command', required=True)
+    command(topics, 'list', live.topic_list, 'the topics').add_argument(
+        '-t', '--show-types', action='store_true', help='with their types')
+    echo = command(topics, 'echo', live.topic_echo, "print a topic's messages as YAML")
+    echo.add_argument('topic')
+    echo.add_argument('--once', action='store_true', help='one message, then exit')
+    echo.add_argument('--field', help='only this field (dotted, e.g. pose.pose.position)')
+    echo.add_argument('--no-arr', action='store_true', help='arrays as their length')
+    echo.add_argument('--timeout', type=float, help='exit 2 if nothing came within this [s]')
+    hz = command(topics, 'hz', live.topic_hz, "a topic's rate, every second")
+    hz.add_argument('topic')
+    hz.add_argument('--duration', type=float, help='exit after this many seconds')
+    params = sub.add_parser('param', help='parameters of a running node').add_subparsers(
+        dest='param_command', required=True)
+    command(params, 'list', live.param_list, "a node's parameters").add_argument('node')
+    get = command(params, 'get', live.param_get, "a parameter's value")
+    get.add_argument('node')
+    get.add_argument('name')
+    set_ = command(params, 'set', live.param_set, 'set a parameter (the value read as YAML)')
+    for name in ('node', 'name', 'value'):
+        set_.add_argument(name)
 
 
 def run_demo(args):
@@ -302,6 +344,10 @@ def main(argv=None):
         'recover', help='rebuild the index and metadata.yaml of a bag whose recorder died '
                         '(every message up to the last complete chunk)')
     recover.add_argument('bag', help='a bag directory or a run directory')
+    info = bag_commands.add_parser('info', help="a bag's files, duration and topics with "
+                                                'their types and counts (as ros2 bag info)')
+    info.add_argument('bag', help='a bag directory or a run directory')
+    add_live_commands(sub)
     replay = sub.add_parser('replay', help="play a run's inputs of one node into a new "
                                            'process of it; compare its output with the bag')
     replay.add_argument('run', help='a run directory (bag/ and params/) or its bag/')
@@ -343,8 +389,17 @@ def main(argv=None):
             return run_benchmarks(args.name)
         if args.command == 'report':
             return run_report(args)
+        if args.command == 'bag' and args.bag_command == 'info':
+            from qt_bringup.live import bag_info
+            return bag_info(args)
         if args.command == 'bag':
             return run_bag(args)
+        if args.command in ('node', 'topic', 'param'):
+            try:
+                return args.live(args)
+            except BrokenPipeError:  # `| head`: the reader has what it wanted
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                return 0
         if args.command == 'replay':
             return run_replay(args)
         if args.command == 'fixtures':
@@ -360,7 +415,7 @@ def main(argv=None):
                 print(f'{name:22s} {spec["scenario"]} {" ".join(spec["set"])}; replays '
                       f'{", ".join(spec["replay"])}')
             return 0
-    except (ScenarioError, ValueError, DomainError) as error:
+    except (ScenarioError, ValueError, DomainError, LiveError) as error:
         print(f'qt {args.command}: {error}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # before a run's own handlers are in place (its checks)

@@ -1,0 +1,106 @@
+"""`qt node|topic|param` against a live run, and `qt bag info`: the ros2 habits without ros2.
+
+One lockstep wind hover (ch5_wind_hover, its duration raised so that it outlives the tests) is
+flown in the background on the suite's ROS domain; the tools find it there (ROS_DOMAIN_ID)."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from conftest import ROOT
+
+FIXTURE = os.path.join(ROOT, 'bags', 'fixtures', 'hover_short')
+NODES = ['/allocator', '/controller', '/observer', '/plant', '/recorder', '/reference']
+
+
+def qt(*args, timeout=60):
+    return subprocess.run([sys.executable, '-m', 'qt_bringup.cli', *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope='module')
+def live(tmp_path_factory):
+    out = tmp_path_factory.mktemp('live') / 'run'
+    run = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'run', 'ch5_wind_hover',
+                            '--out', str(out), '--set', 'plant.duration=600'], cwd=ROOT,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            listed = qt('node', 'list')
+            if set(NODES) <= set(listed.stdout.split()) and (out / 'bag').exists():
+                break
+            assert run.poll() is None, run.stderr.read()
+        else:
+            pytest.fail(f'the run did not come up: {listed.stdout} {listed.stderr}')
+        yield listed.stdout.split()
+    finally:
+        run.send_signal(signal.SIGINT)
+        run.communicate(timeout=60)
+
+
+def test_node_list_names_every_node_of_the_run(live):
+    assert set(NODES) <= set(live)
+
+
+def test_topic_list_gives_each_topic_with_its_type(live):
+    result = qt('topic', 'list', '-t')
+    assert result.returncode == 0, result.stderr
+    assert '/odom [nav_msgs/msg/Odometry]' in result.stdout.splitlines()
+    assert '/motors/command [qt_msgs/msg/MotorCommand]' in result.stdout.splitlines()
+
+
+def test_topic_echo_once_prints_one_message_or_one_field(live):
+    whole = qt('topic', 'echo', '/odom', '--once')
+    assert whole.returncode == 0, whole.stderr
+    assert whole.stdout.count('---') == 1
+    message = yaml.safe_load(whole.stdout.split('---')[0])
+    assert message['header']['frame_id'] == 'map' and 'twist' in message
+    field = qt('topic', 'echo', '/odom', '--once', '--field', 'pose.pose.position')
+    position = yaml.safe_load(field.stdout.split('---')[0])
+    assert set(position) == {'x', 'y', 'z'} and 0.5 < position['z'] < 1.5
+
+
+def test_topic_hz_reports_the_control_rate_by_the_stamps(live):
+    result = qt('topic', 'hz', '/odom', '--duration', '2')
+    assert result.returncode == 0, result.stderr
+    assert 'by their stamps: 500.000 Hz' in result.stdout, result.stdout
+
+
+def test_param_get_and_set_on_a_running_node(live):
+    assert qt('param', 'get', 'controller', 'law').stdout.strip() == \
+        'String value is: linear_feedback'
+    assert qt('param', 'get', 'observer', 'enabled').stdout.strip() == 'Boolean value is: True'
+    changed = qt('param', 'set', 'observer', 'enabled', 'false')
+    assert changed.returncode == 0 and 'Set parameter successful' in changed.stdout
+    assert qt('param', 'get', 'observer', 'enabled').stdout.strip() == 'Boolean value is: False'
+    assert 'tilt_input' in qt('param', 'list', 'observer').stdout.split()
+
+
+def test_a_refused_value_exits_1_with_the_nodes_reason(live):
+    result = qt('param', 'set', 'allocator', 'mode', 'bogus')
+    assert result.returncode == 1
+    assert "it accepts one of 'inverse', 'clip'" in result.stderr
+
+
+def test_what_is_not_there_is_named_with_what_is(live):
+    topic = qt('topic', 'echo', '/nope', '--once')
+    assert topic.returncode == 2 and 'topic /nope is not in the graph' in topic.stderr
+    assert '/odom' in topic.stderr
+    node = qt('param', 'get', 'planner', 'x')
+    assert node.returncode == 2 and 'node /planner is not in the graph' in node.stderr
+    assert '/controller' in node.stderr
+    name = qt('param', 'get', 'controller', 'lawn')
+    assert name.returncode == 2 and "no parameter 'lawn'" in name.stderr
+
+
+def test_bag_info_lists_the_topics_with_types_and_counts():
+    result = qt('bag', 'info', FIXTURE)
+    assert result.returncode == 0, result.stderr
+    assert 'Storage id:        mcap' in result.stdout
+    assert 'Topic: /odom | Type: nav_msgs/msg/Odometry | Count: ' in result.stdout
+    assert qt('bag', 'info', ROOT).returncode == 2
