@@ -210,7 +210,8 @@ def topic_echo(args):
 
 
 def topic_hz(args):
-    """Average rate of a topic by receipt (wall) time and by header stamps, every second."""
+    """A topic's average rate by receipt (wall) time, and by the median period of its header
+    stamps (simulated time in a lockstep run), every second."""
     with Graph(graph_domain(args.domain)) as graph:
         arrivals, stamps = [], []
 
@@ -226,9 +227,9 @@ def topic_hz(args):
             if len(arrivals) > 1:
                 wall = (len(arrivals) - 1) / (arrivals[-1] - arrivals[0])
                 line = f'average rate: {wall:.3f} Hz ({len(arrivals)} messages)'
-                if len(stamps) > 1 and stamps[-1] > stamps[0]:
-                    stamped = (len(stamps) - 1) / (stamps[-1] - stamps[0])
-                    line += f', by their stamps: {stamped:.3f} Hz'
+                periods = sorted(b - a for a, b in zip(stamps, stamps[1:]) if b > a)
+                if periods:  # the median period: a message lost (best effort) does not count
+                    line += f', by their stamps: {1.0 / periods[len(periods) // 2]:.3f} Hz'
                 print(line, flush=True)
             else:
                 print(f'no messages on {args.topic} yet', flush=True)
