@@ -22,6 +22,19 @@ def qt(*args, timeout=60):
                           capture_output=True, text=True, timeout=timeout)
 
 
+class LiveRun:
+    """The background run: its node list, its directory, and stop() (idempotent)."""
+
+    def __init__(self, run, out, nodes):
+        self.run, self.out, self.nodes = run, out, nodes
+
+    def stop(self):
+        if self.run.poll() is None:
+            self.run.send_signal(signal.SIGINT)
+        self.run.communicate(timeout=60)
+        return self.run.returncode
+
+
 @pytest.fixture(scope='module')
 def live(tmp_path_factory):
     out = tmp_path_factory.mktemp('live') / 'run'
@@ -37,14 +50,14 @@ def live(tmp_path_factory):
             assert run.poll() is None, run.stderr.read()
         else:
             pytest.fail(f'the run did not come up: {listed.stdout} {listed.stderr}')
-        yield listed.stdout.split()
+        live_run = LiveRun(run, out, listed.stdout.split())
+        yield live_run
     finally:
-        run.send_signal(signal.SIGINT)
-        run.communicate(timeout=60)
+        LiveRun(run, out, []).stop()
 
 
 def test_node_list_names_every_node_of_the_run(live):
-    assert set(NODES) <= set(live)
+    assert set(NODES) <= set(live.nodes)
 
 
 def test_topic_list_gives_each_topic_with_its_type(live):
@@ -96,6 +109,19 @@ def test_what_is_not_there_is_named_with_what_is(live):
     assert '/controller' in node.stderr
     name = qt('param', 'get', 'controller', 'lawn')
     assert name.returncode == 2 and "no parameter 'lawn'" in name.stderr
+
+
+def test_the_parameter_set_took_effect_from_a_step_on_as_recorded(live):
+    """After `param set observer enabled false` (above), the bag shows the observer's
+    compensation fed back up to one step and not from the next on (the run stopped here)."""
+    from qt_bringup.bag_reader import read_messages
+    assert live.stop() == 130  # interrupted, as a user's Ctrl-C
+    estimates = read_messages(live.out / 'bag', ['/observer/disturbance'])[
+        '/observer/disturbance']
+    flags = [m.enabled for m in estimates]
+    assert flags[0] and not flags[-1]
+    first_off = flags.index(False)
+    assert not any(flags[first_off:])  # one change, kept
 
 
 def test_bag_info_lists_the_topics_with_types_and_counts():

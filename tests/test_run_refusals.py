@@ -1,6 +1,6 @@
 """`qt run` refuses a bad scenario or --set before any process starts: exit 2, one line naming
 the field and what it accepts, nothing written. The checks are the nodes' own, run in the CLI
-(qt_bringup.run_parameters), so the nodes started by `ros2 run` refuse the same; the one rule
+(qt_bringup.run_parameters), so the nodes started by `ros2 run` refuse the same; the rules
 between nodes (check_graph) only `qt run` can apply."""
 import os
 import subprocess
@@ -77,3 +77,18 @@ def test_refused_before_anything_starts(tmp_path, case):
     assert len(lines) == 1 and expected in lines[0], result.stderr
     assert not out.exists()
     assert set(os.listdir(os.path.join(ROOT, 'bags'))) == bags
+
+
+@pytest.mark.parametrize('scenario, change, reader', [
+    ('pursuit_demo', 'plant.camera.rate=25.0', 'replanner.target_period_steps'),
+    ('ch4_vision_circles', 'controller.track_period_steps=10', 'controller.track_period_steps'),
+])
+def test_a_track_reader_out_of_step_with_the_camera_is_refused(tmp_path, scenario, change,
+                                                               reader):
+    """Given a reader of target/track waiting at another period than the camera's frames (it
+    would wait input_timeout for every frame that never comes), `qt run` exits 2 naming it."""
+    result = subprocess.run([sys.executable, '-m', 'qt_bringup.cli', 'run', scenario, '--out',
+                             str(tmp_path / 'run'), '--set', change], cwd=ROOT,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, result.stderr[-2000:]
+    assert reader in result.stderr and 'frame every' in result.stderr

@@ -71,16 +71,19 @@ def _discovery_off():
             os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = previous
 
 
-# (node, parameter) values the graph rule of :func:`check_graph` reads, as the nodes set them
+# (node, parameter) values the graph rules of :func:`check_graph` reads, as the nodes set them
 GRAPH_PARAMETERS = (('observer', 'supervise'), ('allocator', 'use_observer'),
-                    ('controller', 'use_supervisor'))
+                    ('controller', 'use_supervisor'), ('plant', 'control_rate'),
+                    ('plant', 'camera.rate'), ('controller', 'track_period_steps'),
+                    ('replanner', 'target_source'), ('replanner', 'target_period_steps'))
 
 
 def check_graph(values):
     """ScenarioError when the nodes' settings ({(node, parameter): value}, as the nodes took
     them) contradict each other: the allocator follows a supervising observer (in its
     emergency modes it gives up yaw and assumes the faulty rotor's loss) while the controller
-    ignores the supervisor and still holds a heading and the nominal reference."""
+    ignores the supervisor and still holds a heading and the nominal reference; a reader of
+    the tracker's tracks waits for them at another period than the camera's frames."""
     if (values.get(('observer', 'supervise')) and values.get(('allocator', 'use_observer'))
             and values.get(('controller', 'use_supervisor')) is False):
         raise ScenarioError(
@@ -88,6 +91,18 @@ def check_graph(values):
             'allocator follows it (allocator.use_observer): in an emergency the allocator '
             'would give up the yaw the controller still holds; set controller.use_supervisor: '
             'true, or observer.supervise: false')
+    if ('plant', 'camera.rate') in values:  # the camera is on: its tracks' readers wait for
+        rate, camera = values[('plant', 'control_rate')], values[('plant', 'camera.rate')]
+        frame = max(1, round(rate / camera))
+        readers = [('controller', 'track_period_steps')]  # declared with law ibvs only
+        if values.get(('replanner', 'target_source')) == 'track':
+            readers.append(('replanner', 'target_period_steps'))
+        for node, name in readers:
+            if values.get((node, name), frame) != frame:
+                raise ScenarioError(
+                    f'{node}.{name} = {values[(node, name)]} steps, but the camera gives a '
+                    f'frame every {frame} steps (plant.control_rate / plant.camera.rate); a '
+                    f'track it waits for would never come: set {node}.{name}: {frame}')
 
 
 @contextlib.contextmanager
@@ -126,7 +141,8 @@ def check_parameters(parameters):
                 with built_node(node, params, directory) as built:
                     check_overrides(built)
                     values.update({(node, name): built.get_parameter(name).value
-                                   for owner, name in GRAPH_PARAMETERS if owner == node})
+                                   for owner, name in GRAPH_PARAMETERS
+                                   if owner == node and built.has_parameter(name)})
             except Exception as error:  # noqa: BLE001 - ParameterError, or a node's own bug
                 message = str(error) if type(error).__name__ == 'ParameterError' else \
                     f'{node} failed to start: {type(error).__name__}: {error}'
