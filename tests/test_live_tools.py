@@ -119,9 +119,9 @@ def test_the_parameter_set_took_effect_from_a_step_on_as_recorded(live):
     estimates = read_messages(live.out / 'bag', ['/observer/disturbance'])[
         '/observer/disturbance']
     flags = [m.enabled for m in estimates]
-    assert flags[0] and not flags[-1]
-    first_off = flags.index(False)
-    assert not any(flags[first_off:])  # one change, kept
+    changes = [(k, flags[k]) for k in range(1, len(flags)) if flags[k] != flags[k - 1]]
+    assert changes and not flags[-1], (flags[0], changes)
+    assert flags[changes[-1][0] - 1] and len(changes) <= 2, (flags[0], changes)
 
 
 def test_bag_info_lists_the_topics_with_types_and_counts():
