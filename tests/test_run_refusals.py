@@ -3,13 +3,11 @@ the field and what it accepts, nothing written. The checks are the nodes' own, r
 (qt_bringup.run_parameters), so the nodes started by `ros2 run` refuse the same; the rules
 between nodes (check_graph) only `qt run` can apply."""
 import os
-import subprocess
-import sys
 
 import pytest
 import yaml
 
-from conftest import ROOT
+from conftest import ROOT, qt_run  # qt_run: a run refused too late is stopped, not orphaned
 
 LIBRARY = os.path.join(ROOT, 'src', 'qt_bringup', 'scenarios')
 
@@ -69,9 +67,7 @@ def test_refused_before_anything_starts(tmp_path, case):
     scenario = scenario_with(tmp_path, **changes) if changes else 'ch5_loe40_hover'
     out = tmp_path / 'run'
     bags = set(os.listdir(os.path.join(ROOT, 'bags')))
-    result = subprocess.run([sys.executable, '-m', 'qt_bringup.cli', 'run', scenario,
-                             '--out', str(out), *arguments], cwd=ROOT, capture_output=True,
-                            text=True, timeout=120)
+    result = qt_run(scenario, '--out', str(out), *arguments, timeout=120)
     assert result.returncode == 2, result.stderr[-2000:]
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and expected in lines[0], result.stderr
@@ -87,8 +83,6 @@ def test_a_track_reader_out_of_step_with_the_camera_is_refused(tmp_path, scenari
                                                                reader):
     """Given a reader of target/track waiting at another period than the camera's frames (it
     would wait input_timeout for every frame that never comes), `qt run` exits 2 naming it."""
-    result = subprocess.run([sys.executable, '-m', 'qt_bringup.cli', 'run', scenario, '--out',
-                             str(tmp_path / 'run'), '--set', change], cwd=ROOT,
-                            capture_output=True, text=True, timeout=120)
+    result = qt_run(scenario, '--out', str(tmp_path / 'run'), '--set', change, timeout=120)
     assert result.returncode == 2, result.stderr[-2000:]
     assert reader in result.stderr and 'frame every' in result.stderr
