@@ -182,8 +182,9 @@ def pytest_configure(config):
 # The files with the longest flights (`--durations`, 2026-12-22), run first so that the
 # pytest-xdist workers, which take a file each in this order, end together.
 LONG_FILES = ('test_sweep.py', 'test_pursuit_demo.py', 'test_ch5_scenarios.py',
-              'test_qp_scenarios.py', 'test_mpc_scenarios.py', 'test_ch3_scenarios.py', 'test_vision_scenario.py',
-              'test_observer_scenarios.py', 'test_hover_run.py', 'test_world_scenarios.py')
+              'test_qp_scenarios.py', 'test_mpc_scenarios.py', 'test_ch3_scenarios.py',
+              'test_vision_scenario.py', 'test_observer_scenarios.py', 'test_hover_run.py',
+              'test_world_scenarios.py')
 
 
 def pytest_collection_modifyitems(config, items):
