@@ -98,6 +98,10 @@ def test_a_refused_value_exits_1_with_the_nodes_reason(live):
     result = qt('param', 'set', 'allocator', 'mode', 'bogus')
     assert result.returncode == 1
     assert "it accepts one of 'inverse', 'clip'" in result.stderr
+    start_only = qt('param', 'set', 'controller', 'law', 'quaternion_backstepping')
+    assert start_only.returncode == 1 and 'read at start only' in start_only.stderr
+    assert qt('param', 'get', 'controller', 'law').stdout.strip() == \
+        'String value is: linear_feedback'  # unchanged
 
 
 def test_what_is_not_there_is_named_with_what_is(live):
@@ -112,9 +116,10 @@ def test_what_is_not_there_is_named_with_what_is(live):
 
 
 def test_the_parameter_set_took_effect_from_a_step_on_as_recorded(live):
-    """After `param set observer enabled false` (above), the bag shows the observer's
-    compensation fed back up to one step and not from the next on (the run stopped here)."""
+    """After `param set observer enabled false`, the bag shows the observer's compensation fed
+    back up to one step and not from the next on (the run is stopped here)."""
     from qt_bringup.bag_reader import read_messages
+    assert qt('param', 'set', 'observer', 'enabled', 'false').returncode == 0
     assert live.stop() == 130  # interrupted, as a user's Ctrl-C
     estimates = read_messages(live.out / 'bag', ['/observer/disturbance'])[
         '/observer/disturbance']

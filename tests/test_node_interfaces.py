@@ -207,7 +207,9 @@ def test_bad_parameter_exits_at_once_naming_it_and_its_range(start_node, package
 
 def test_run_time_parameter_changes_are_checked(ros_node, start_node):
     """Given a running allocator, a change to an out-of-range value is refused with the range,
-    and a valid one is accepted (parameter services work under the lean loop)."""
+    and a valid one too, saying that the allocator reads it at start only (none of its
+    parameters is read at run time: accepted, the change would be without effect); the
+    parameter services work under the lean loop."""
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
     node, executor = ros_node
@@ -223,7 +225,9 @@ def test_run_time_parameter_changes_are_checked(ros_node, start_node):
 
     refused = set_value(1.5)
     assert not refused.successful and '[0.0, 1.0]' in refused.reason
-    assert set_value(0.5).successful
+    start_only = set_value(0.5)
+    assert not start_only.successful and 'read at start only' in start_only.reason
+    assert 'changed at run time: none' in start_only.reason
 
 
 def effort(stamp_ns, thrust):

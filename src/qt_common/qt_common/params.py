@@ -2,7 +2,10 @@
 
 A value out of range, non-finite, of the wrong type or not among the choices is refused:
 at start-up :func:`declare` raises :class:`ParameterError` (the node's ``main`` reports it and
-exits with status 2); at run time the change is rejected with the same message.
+exits with status 2); at run time the change is rejected with the same message. A run-time
+change is taken only for a parameter declared ``live`` (the node reads it at every step);
+the others are read once, at start, and a change to them is refused saying so, rather than
+accepted and left without effect.
 """
 import difflib
 import math
@@ -21,9 +24,11 @@ class ParameterError(ValueError):
 class ParameterSpec:
     """What one parameter accepts."""
 
-    def __init__(self, name, default, description, unit='', low=None, high=None, choices=None):
+    def __init__(self, name, default, description, unit='', low=None, high=None, choices=None,
+                 live=False):
         self.name, self.default, self.description = name, default, description
         self.unit, self.low, self.high, self.choices = unit, low, high, choices
+        self.live = live  # read at every step: a run-time change takes effect
 
     def accepted(self):
         """The accepted values, as a person reads them."""
@@ -64,13 +69,15 @@ class ParameterSpec:
                 f'it accepts {self.accepted()} ({self.description})')
 
 
-def declare(node, name, default, description, unit='', low=None, high=None, choices=None):
-    """Declare a checked parameter on ``node`` and return its validated value.
+def declare(node, name, default, description, unit='', low=None, high=None, choices=None,
+            live=False):
+    """Declare a checked parameter on ``node`` and return its validated value; ``live``: the
+    node reads it at every step, so a run-time change is taken (else refused).
 
     The range is checked here rather than by rclpy's descriptor alone, so that NaN and values
     of the wrong type are refused too and the message names the accepted range.
     """
-    spec = ParameterSpec(name, default, description, unit, low, high, choices)
+    spec = ParameterSpec(name, default, description, unit, low, high, choices, live)
     # The range is not put into the descriptor: rclpy would refuse an out-of-range override
     # with a message that does not say what is accepted. It is enforced here instead.
     unit = f' [{unit}]' if unit else ''
@@ -162,6 +169,13 @@ def _check_change(node, params):
         problem = spec.problem(param.value)
         if problem:
             reason = spec.message(node, param.value, problem)
-            node.get_logger().error(f'refused: {reason}')
-            return SetParametersResult(successful=False, reason=reason)
+        elif not spec.live:
+            live = sorted(s.name for s in node._checked_parameter_specs.values() if s.live)
+            reason = (f'{node.get_name()}: parameter {param.name!r} is read at start only: '
+                      f'restart the node with the new value (changed at run time: '
+                      f'{", ".join(live) or "none"})')
+        else:
+            continue
+        node.get_logger().error(f'refused: {reason}')
+        return SetParametersResult(successful=False, reason=reason)
     return SetParametersResult(successful=True)

@@ -184,7 +184,7 @@ class Observer(LockstepNode, Node):
         lockstep = declare(self, 'lockstep', True, 'wait for the inputs of the step before')
         self.declare_input_timeout()
         declare(self, 'enabled', True, 'feed the UDE estimate back on control/compensation '
-                '(estimation goes on when false; may be changed at run time)')
+                '(estimation goes on when false; may be changed at run time)', live=True)
         self.attitude_gain = declare(self, 'attitude_gain', 64.0,
                                      'attitude loop proportional gain k_a converting the x/y '
                                      'tilt estimates to torque J k_a d_angle (linear_feedback '
