@@ -81,6 +81,13 @@ def first_detection(tracks):
     return float(stamps(tracks)[detected[0]]) if detected.size else None
 
 
+def horizontal_distance(t, positions, target):
+    """Horizontal distance [m] of ``positions`` (N x 3, at stamps ``t`` [s]) from the target
+    whose nav_msgs/Odometry messages are ``target``, interpolated at ``t``."""
+    t_target, p_target = odometry_positions(target)
+    return np.hypot(*(positions[:, i] - np.interp(t, t_target, p_target[:, i]) for i in (0, 1)))
+
+
 def state_messages(messages):
     """The recorded vehicle states of decoded ``messages``: the true state (/sim/ground_truth)
     when the plant published it, else /odom (noisy); [] if neither."""

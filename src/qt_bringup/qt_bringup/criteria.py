@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-from qt_bringup.bag_reader import first_detection, odometry_positions, stamps, state_messages
-from qt_bringup.bag_reader import tilts_deg
+from qt_bringup.bag_reader import first_detection, horizontal_distance, odometry_positions
+from qt_bringup.bag_reader import stamps, state_messages, tilts_deg
 
 MODE_NAMES = ('SAFE', 'EMERGENCY', 'SAFE_ZONE', 'LANDING', 'LANDED')  # qt_msgs/SupervisorState
 
@@ -363,8 +363,7 @@ def _target_detected(spec, messages, figures, start):
 def _target_distance(spec, messages, figures, start):
     _, _, acquired = _acquisition(messages)
     t, position = odometry_positions(_states(messages))
-    t_target, target = odometry_positions(_need(messages, '/target/odom'))
-    gap = np.hypot(*(position[:, i] - np.interp(t, t_target, target[:, i]) for i in (0, 1)))
+    gap = horizontal_distance(t, position, _need(messages, '/target/odom'))
     after = gap[t >= acquired]
     if not after.size:
         raise _Missing('no vehicle state after the acquisition')

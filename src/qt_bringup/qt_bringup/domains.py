@@ -7,6 +7,7 @@ by the user wins and claims nothing. Discovery stays on localhost (``./qt`` sets
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
 """
 import fcntl
+import glob
 import os
 import tempfile
 
@@ -75,3 +76,20 @@ class DomainClaim:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def held_domains(lock_dir=LOCK_DIR):
+    """The ROS domains a ``./qt run`` (or a test suite) holds now, sorted."""
+    held = []
+    for path in glob.glob(os.path.join(lock_dir, '*.lock')):
+        try:
+            with open(path, 'a+') as stream:
+                try:
+                    fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    held.append(int(os.path.basename(path)[:-len('.lock')]))
+                else:
+                    fcntl.flock(stream, fcntl.LOCK_UN)
+        except (OSError, ValueError):
+            continue
+    return sorted(held)

@@ -4,12 +4,11 @@ The ``ros2`` command line is not on PyPI, so the pip underlay has none; these ke
 arguments and output close enough that habits carry over (on a full ROS install the real
 ``ros2`` works on the same graphs). A command finds its graph by ROS domain: ``--domain D``,
 else ``ROS_DOMAIN_ID`` when set, else the only domain a ``./qt run`` holds now
-(:mod:`qt_bringup.domains`); with several, it names them and asks for ``--domain``.
+(:func:`qt_bringup.domains.held_domains`); with several, it names them and asks for ``--domain``.
 
 The subscriptions are best effort and volatile, so they match every publisher (lockstep,
 latched, sensor) without slowing it down: a lockstep graph does not wait for them.
 """
-import fcntl
 import glob
 import importlib
 import os
@@ -18,7 +17,7 @@ import time
 
 import yaml
 
-from qt_bringup.domains import LOCK_DIR, user_domain
+from qt_bringup.domains import held_domains, user_domain
 
 DISCOVERY = 3.0  # [s] at most, to listen for what was asked for
 STABLE = 0.5     # [s] a listing waits until the graph stayed the same this long
@@ -27,23 +26,6 @@ ARRAY_SHOWN = 16  # with --no-arr, arrays longer than this are shown as their le
 
 class LiveError(RuntimeError):
     """What was asked for is not in the graph; the message says what is."""
-
-
-def held_domains(lock_dir=LOCK_DIR):
-    """The ROS domains a ``./qt run`` (or a test suite) holds now, sorted."""
-    held = []
-    for path in glob.glob(os.path.join(lock_dir, '*.lock')):
-        try:
-            with open(path, 'a+') as stream:
-                try:
-                    fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                except BlockingIOError:
-                    held.append(int(os.path.basename(path)[:-len('.lock')]))
-                else:
-                    fcntl.flock(stream, fcntl.LOCK_UN)
-        except (OSError, ValueError):
-            continue
-    return sorted(held)
 
 
 def graph_domain(domain=None, environ=os.environ):

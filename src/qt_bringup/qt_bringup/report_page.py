@@ -17,7 +17,8 @@ import os
 import numpy as np
 import yaml
 
-from qt_bringup.bag_reader import first_detection
+from qt_bringup.bag_reader import first_detection, horizontal_distance
+from qt_bringup.report import _param, format_cell
 
 PAGE_TOPICS = ['/target/odom', '/observer/disturbance', '/observer/rotor_faults',
                '/motors/command', '/supervisor/state']
@@ -40,11 +41,6 @@ figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: .9em; color: #555; margin-top: .3em; }
 .table-wrap { overflow-x: auto; }
 """
-
-
-def _param(run_dir, node, name):
-    from qt_bringup.report import _param as param
-    return param(run_dir, node, name)
 
 
 def scenario_events(run_dir):
@@ -197,8 +193,7 @@ def run_figures(run, messages, out_dir, prefix):
         t, e = tracking['t'], tracking['error']
         clipped = None
         if target:  # the distance that matters first, when there is a target
-            gap = np.hypot(*(tracking['position'][:, i] - np.interp(t, t_target, p_target[:, i])
-                             for i in (0, 1)))
+            gap = horizontal_distance(t, tracking['position'], target)
             axes[0].plot(t, gap, color='tab:red')
             axes[0].set_ylabel('to the target,\nhorizontal [m]')
             acquired = first_detection(messages.get('/target/track') or [])
@@ -306,7 +301,6 @@ def _data_uri(path):
 
 def _table(header, rows):
     def cell(value, head=False):
-        from qt_bringup.report import format_cell
         text = html.escape(format_cell(value) if not isinstance(value, str) else value)
         tag = 'th' if head else 'td'
         kind = ' class="text"' if isinstance(value, str) or value is None else ''

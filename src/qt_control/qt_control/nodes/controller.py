@@ -37,7 +37,8 @@ from qt_common.camera import image_track
 from qt_common.conventions import euler_from_quaternion, ns_to_stamp, quaternion_to_ros
 from qt_common.lockstep import LockstepNode, LockstepSync, StampedInput, step_period_ns
 from qt_common.node_main import main_for
-from qt_common.params import ParameterError, declare, declare_camera, declare_vehicle
+from qt_common.params import ParameterError, declare, declare_camera, declare_vector
+from qt_common.params import declare_vehicle
 from qt_common.state import is_finite_state, reference_from_setpoint, state_from_odometry
 from qt_control.descent import DescentGains, landing_override
 from qt_control.law import (ControlOutput, Override, Reference, hover_reference,
@@ -62,12 +63,8 @@ def declare_gains(node, name):
         if dataclasses.is_dataclass(default):
             continue
         if isinstance(default, tuple):
-            value = declare(node, f'{name}.{field.name}', [float(v) for v in default],
-                            f'{name} gains {field.name}', '', -1e6, 1e6)
-            if len(value) != len(default):
-                raise ParameterError(f"{node.get_name()}: parameter '{name}.{field.name}' "
-                                     f'needs {len(default)} values, got {list(value)}')
-            gains[field.name] = tuple(value)
+            gains[field.name] = declare_vector(node, f'{name}.{field.name}', default,
+                                               f'{name} gains {field.name}')
         else:
             gains[field.name] = declare(node, f'{name}.{field.name}', default,
                                         f'{name} gain {field.name}')

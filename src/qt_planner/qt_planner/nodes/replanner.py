@@ -257,7 +257,7 @@ class Replanner(LockstepNode, Node):
         self.track_stamp = track.stamp
         state = state_from_odometry(odom)
         if not is_finite_state(state):
-            return  # replan refuses this odom with an error log
+            return  # not a measurement (replan logs a non-finite odom when it meets one)
         first = not self.estimator.acquired
         if self.estimator.update(state, track) and first:
             self.get_logger().info(f'target acquired at t = {track.stamp / 1e9:.3f} s')
