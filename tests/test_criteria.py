@@ -88,7 +88,7 @@ def test_shorthands_and_defaults_fill_every_field():
     assert checked['motors_saturated']['after'] is None
     for kind in SCHEMA:  # every kind describes itself in one line
         required = {name: [0.0, 0.0, 0.0] if name == 'position' else
-                    (['LANDED'] if name == 'sequence' else (1 if name == 'rotor' else
+                    (['LANDED'] if name == 'sequence' else (1 if name in ('rotor', 'count') else
                                                             (True if name == 'value' else 1.0)))
                     for name, (_, _, default) in SCHEMA[kind].items()
                     if default is not None and not isinstance(default, (float, str))}
@@ -235,3 +235,34 @@ def test_a_fault_window_without_a_rotor_loss_cannot_be_judged():
     success = check_success({'target_distance': {'rms_below': 0.15, 'fault_rms_below': 0.25}})
     [(_, held, detail)] = evaluate(success, messages, figures, [{'t': 1.0, 'kind': 'push'}])
     assert not held and 'needs a rotor_loss event' in detail
+
+
+def switching(bump=0.0, at=(4.0, 8.0)):
+    """Decoded /control/nominal and figures of a 12 s flight whose law changes at ``at``: the
+    error is 0.10 m under law a, 0.05 m under b, 0.08 m under c, plus ``bump`` [m] for 0.2 s
+    after the first change."""
+    t = np.arange(0.0, 12.0, DT)
+    laws = np.where(t < at[0], 'a', np.where(t < at[1], 'b', 'c'))
+    error = np.select([t < at[0], t < at[1]], [0.10, 0.05], 0.08)
+    error = error + np.where((t >= at[0]) & (t < at[0] + 0.2), bump, 0.0)
+    efforts = [N(law=str(law), **vars(stamp(ti))) for ti, law in zip(t, laws)]
+    return {'/control/nominal': efforts}, {'_errors': (t, error)}
+
+
+def test_law_switches_compare_each_transient_with_the_steady_errors_around_it():
+    success = check_success({'law_switches': {'count': 2, 'window': 1.5, 'margin': 0.05}})
+
+    def judged(*args, **kwargs):
+        [(_, held, detail)] = evaluate(success, *switching(*args, **kwargs))
+        return held, detail
+    held, detail = judged()
+    assert held and 'a -> b at 4.000 s: 0.050 m (steady 0.100 and 0.050 m, limit 0.150 m)' \
+        in detail, detail
+    assert judged(bump=0.099)[0]
+    held, detail = judged(bump=0.101)  # 0.151 m after the first change: over its limit
+    assert not held and 'a -> b at 4.000 s: 0.151 m' in detail
+    held, detail = evaluate(check_success({'law_switches': {'count': 3}}), *switching())[0][1:]
+    assert not held and detail == '2 changes of law (a -> b at 4.000 s, b -> c at 8.000 s), ' \
+        'wanted 3'
+    held, detail = judged(at=(4.0, 6.5))  # b flies 2.5 s: less than two windows
+    assert not held and detail.startswith('cannot be judged: a law flies less than twice')

@@ -30,8 +30,8 @@ def preset_parameters():
 def preset_gains(name):
     """The gains dataclass of law ``name`` built from its controller.yaml section.
 
-    Lists become tuples (as make_law in the controller node does); a nested dataclass field
-    (ibvs ``attitude``) keeps its default, as the node does.
+    Lists become tuples (as declare_gains in the controller node gives them); a nested
+    dataclass field (ibvs ``attitude``) keeps its default, as the node does.
     """
     _, gains_class = LAWS[name]
     section = preset_parameters()[name]

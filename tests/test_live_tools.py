@@ -98,10 +98,20 @@ def test_a_refused_value_exits_1_with_the_nodes_reason(live):
     result = qt('param', 'set', 'allocator', 'mode', 'bogus')
     assert result.returncode == 1
     assert "it accepts one of 'inverse', 'clip'" in result.stderr
-    start_only = qt('param', 'set', 'controller', 'law', 'quaternion_backstepping')
+    start_only = qt('param', 'set', 'controller', 'control_rate', '250.0')
     assert start_only.returncode == 1 and 'read at start only' in start_only.stderr
+    assert 'changed at run time: law' in start_only.stderr
+    assert qt('param', 'get', 'controller', 'control_rate').stdout.strip() == \
+        'Double value is: 500.0'  # unchanged
+    ibvs = qt('param', 'set', 'controller', 'law', 'ibvs')
+    assert ibvs.returncode == 1 and 'ibvs reads target/track' in ibvs.stderr
+
+
+def test_the_law_is_switched_in_flight(live):
+    switched = qt('param', 'set', 'controller', 'law', 'quaternion_backstepping')
+    assert switched.returncode == 0, switched.stderr
     assert qt('param', 'get', 'controller', 'law').stdout.strip() == \
-        'String value is: linear_feedback'  # unchanged
+        'String value is: quaternion_backstepping'
 
 
 def test_what_is_not_there_is_named_with_what_is(live):
@@ -117,12 +127,15 @@ def test_what_is_not_there_is_named_with_what_is(live):
 
 def test_the_parameter_set_took_effect_from_a_step_on_as_recorded(live):
     """After `param set observer enabled false`, the bag shows the observer's compensation fed
-    back up to one step and not from the next on (the run is stopped here)."""
+    back up to one step and not from the next on, and the law switched in flight (the run is
+    stopped here)."""
     from qt_bringup.bag_reader import read_messages
     assert qt('param', 'set', 'observer', 'enabled', 'false').returncode == 0
     assert live.stop() == 130  # interrupted, as a user's Ctrl-C
-    estimates = read_messages(live.out / 'bag', ['/observer/disturbance'])[
-        '/observer/disturbance']
+    messages = read_messages(live.out / 'bag', ['/observer/disturbance', '/control/nominal'])
+    estimates = messages['/observer/disturbance']
+    laws = [m.law for m in messages['/control/nominal']]
+    assert laws[0] == 'linear_feedback' and laws[-1] == 'quaternion_backstepping'
     flags = [m.enabled for m in estimates]
     changes = [(k, flags[k]) for k in range(1, len(flags)) if flags[k] != flags[k - 1]]
     assert changes and not flags[-1], (flags[0], changes)

@@ -23,6 +23,8 @@ def scenario_with(tmp_path, **changes):
 
 
 LOE = {'t': 4.5, 'kind': 'rotor_loss', 'rotor': 1, 'value': 0.4}
+CHANGE = {'t': 5.0, 'kind': 'set_parameter', 'node': 'controller', 'name': 'law',
+          'value': 'quaternion_backstepping'}
 NODES = {'plant': {}, 'reference': {}, 'controller': {'use_supervisor': True},
          'observer': {}, 'allocator': {'use_observer': True}}
 CASES = {
@@ -53,6 +55,20 @@ CASES = {
     'preset_field': ({'preset': 'thesys'}, [], "preset 'thesys' is unknown; presets: tuned, "
                                                "thesis"),
     'preset_option': ([], ['--preset', 'printed'], "preset 'printed' is unknown; presets: "),
+    'set_parameter_node': ({'events': [dict(CHANGE, node='plant')]}, [],
+                           "node 'plant' is not one the run starts that takes scheduled changes "
+                           "(allocator, controller, observer)"),
+    'set_parameter_name': ({'events': [dict(CHANGE, name='lwa')]}, [],
+                           "controller: no parameter 'lwa' (did you mean 'law'?)"),
+    'set_parameter_start_only': ({'events': [dict(CHANGE, node='allocator', name='mode',
+                                                  value='clip')]}, [],
+                                 "parameter 'mode' is read at start only"),
+    'set_parameter_value': ({'events': [dict(CHANGE, node='observer', name='enabled',
+                                             value='yes')]}, [], "expected bool, got 'yes'"),
+    'set_parameter_ibvs': ({'events': [dict(CHANGE, value='ibvs')]}, [],
+                           'ibvs reads target/track'),
+    'set_parameter_late': ({'events': [dict(CHANGE, t=99.0)]}, [],
+                           't = 99 s is after the run ends'),
     'preset_refused_by_the_law': ([], ['--preset', 'thesis', '--set',
                                        'controller.law=nested_saturation'],
                                   'violate a >= 2b >= 4c >= 8d of (3.15)-(3.19)'),

@@ -82,13 +82,18 @@ SCHEMA = {
                         'fault_rms_below': (_non_negative, 'a number >= 0 [m] (after the '
                                             'first rotor_loss)', None),
                         'fault_window': (_non_negative, 'a number >= 0 [s]', 5.0)},
+    'law_switches': {'count': (lambda v: type(v) is int and v >= 1, 'a whole number >= 1',
+                               REQUIRED),
+                     'window': (lambda v: _number(v) and v > 0, 'a number > 0 [s]', 2.0),
+                     'margin': (_non_negative, 'a number >= 0 [m]', 0.05)},
 }
 COMMON = {'source': (lambda v: isinstance(v, str), 'a string', 'ours'),
           'expect': (lambda v: v in ('pass', 'fail'), 'pass or fail', 'pass')}
 # what each kind reads beyond the summary's own topics
 EXTRA_TOPICS = {'fault_named': ('/observer/rotor_faults',),
                 'target_detected': ('/target/track',),
-                'target_distance': ('/target/track', '/target/odom')}
+                'target_distance': ('/target/track', '/target/odom'),
+                'law_switches': ('/control/nominal',)}
 
 
 def check_success(success):
@@ -166,6 +171,10 @@ def describe(kind, spec):
             '' if s['fault_rms_below'] is None else
             f', below {s["fault_rms_below"]:g} m in the {s["fault_window"]:g} s after the '
             'rotor fault'),
+        'law_switches': lambda s: f'{s["count"]} changes of control law, the position error '
+                                  f'in the {s["window"]:g} s after each within '
+                                  f'{s["margin"]:g} m of the larger steady error of the two '
+                                  'laws',
     }[kind](spec)
     expected = ' (expected to fail)' if spec['expect'] == 'fail' else ''
     return f'{text}{expected} [{spec["source"]}]'
@@ -384,8 +393,50 @@ def _target_distance(spec, messages, figures, start):
     return held, detail
 
 
+def law_changes(efforts):
+    """[(t [s], law before, law after)] of each change of the law named in decoded
+    qt_msgs/ControlEffort messages."""
+    changes = []
+    for previous, effort, t in zip(efforts, efforts[1:], stamps(efforts)[1:]):
+        if effort.law != previous.law:
+            changes.append((float(t), previous.law, effort.law))
+    return changes
+
+
+def _law_switches(spec, messages, figures, start):
+    """Each change's transient (the largest error in the ``window`` after it) against the
+    steady errors of the laws before and after it (the largest in the last ``window`` of
+    their stretch of the flight)."""
+    changes = law_changes(_need(messages, '/control/nominal'))
+    named = ', '.join(f'{a} -> {b} at {t:.3f} s' for t, a, b in changes) or 'none'
+    if len(changes) != spec['count']:
+        return False, f'{len(changes)} changes of law ({named}), wanted {spec["count"]}'
+    t, norm = _errors(figures)
+    window = spec['window']
+    ends = [t[0]] + [c[0] for c in changes] + [t[-1]]
+
+    def largest(a, b):
+        inside = norm[(t >= a) & (t < b)]
+        if not inside.size:
+            raise _Missing(f'no position error recorded in {a:g}-{b:g} s')
+        return float(inside.max())
+
+    if any(b - a < 2 * window for a, b in zip(ends, ends[1:])):
+        raise _Missing(f'a law flies less than twice the window ({window:g} s) between the '
+                       f'changes ({named})')
+    steady = [largest(b - window, b) for b in ends[1:]]
+    held, lines = True, []
+    for (at, before, after), steady_before, steady_after in zip(changes, steady, steady[1:]):
+        transient = largest(at, at + window)
+        limit = max(steady_before, steady_after) + spec['margin']
+        held = held and transient <= limit
+        lines.append(f'{before} -> {after} at {at:.3f} s: {transient:.3f} m (steady '
+                     f'{steady_before:.3f} and {steady_after:.3f} m, limit {limit:.3f} m)')
+    return held, '; '.join(lines)
+
+
 _JUDGES = {'no_crash': _no_crash, 'max_position_error': _max_position_error,
            'max_altitude_loss': _max_altitude_loss, 'rmse': _rmse, 'reach': _reach,
            'modes': _modes, 'touchdown': _touchdown, 'fault_named': _fault_named,
            'motors_saturated': _motors_saturated, 'target_detected': _target_detected,
-           'target_distance': _target_distance}
+           'target_distance': _target_distance, 'law_switches': _law_switches}

@@ -10,6 +10,7 @@ import yaml
 from ament_index_python.packages import get_package_share_directory
 
 from qt_bringup.criteria import CriteriaError, check_success
+from qt_common.params import parse_parameter_schedule
 
 # node name -> (package, executable), as `ros2 run` finds them
 NODES = {
@@ -24,6 +25,10 @@ NODES = {
 FIELDS = {'description', 'duration', 'seed', 'vehicle', 'preset', 'control_rate',
           'initial_state', 'setpoints', 'path', 'events', 'target', 'wind', 'sensors', 'geofence',
           'nodes', 'success'}
+# the nodes that take a parameter_schedule (qt_common.lockstep.LockstepNode): the targets of
+# set_parameter events
+SCHEDULED_NODES = ('controller', 'allocator', 'observer', 'replanner')
+SET_PARAMETER_FIELDS = {'t', 'kind', 'node', 'name', 'value'}
 DEFAULT_PRESET = 'tuned'  # the nodes' own defaults; other presets are files in presets_dir()
 GEOFENCE_FIELDS = {'box', 'margin'}
 
@@ -161,7 +166,41 @@ def load_scenario(name_or_path):
         raise ScenarioError(f'{path}: {error}')
     if not scenario['setpoints']:
         raise ScenarioError(f'{path}: needs at least one set-point')
+    try:
+        scenario['events'], scenario['parameter_changes'] = split_events(scenario)
+    except ValueError as error:
+        raise ScenarioError(f'{path}: {error}')
     return scenario
+
+
+def split_events(scenario):
+    """(the world's events, for the plant; {node: [{t, name, value}]} of the set_parameter
+    events, for each node's parameter_schedule). The changes are checked here for their
+    fields and target; each node checks its own parameter and value when the run is checked."""
+    world, changes = [], {}
+    for n, event in enumerate(scenario['events']):
+        if not (isinstance(event, dict) and event.get('kind') == 'set_parameter'):
+            world.append(event)  # checked by the plant
+            continue
+        if set(event) != SET_PARAMETER_FIELDS:
+            raise ValueError(f'event {n} (set_parameter) needs exactly the fields '
+                             f'{", ".join(sorted(SET_PARAMETER_FIELDS))}, got '
+                             f'{", ".join(sorted(map(str, event)))}')
+        node = event['node']
+        started = [name for name in scenario['nodes'] if name in SCHEDULED_NODES]
+        if node not in started:
+            raise ValueError(f'event {n} (set_parameter): node {node!r} is not one the run '
+                             f'starts that takes scheduled changes ({", ".join(started)})')
+        change = {'t': event['t'], 'name': event['name'], 'value': event['value']}
+        try:
+            parse_parameter_schedule([change])
+        except ValueError as error:
+            raise ValueError(f'event {n} (set_parameter): {str(error).partition(": ")[2]}')
+        if change['t'] > scenario['duration']:
+            raise ValueError(f'event {n} (set_parameter): t = {change["t"]:g} s is after the '
+                             f'run ends ({scenario["duration"]:g} s)')
+        changes.setdefault(node, []).append(change)
+    return world, changes
 
 
 def node_parameters(scenario, realtime=False):
@@ -198,6 +237,8 @@ def node_parameters(scenario, realtime=False):
         generated['observer']['geofence'] = box
         if 'margin' in fence:
             generated['observer']['geofence_margin'] = fence['margin']
+    for node, changes in scenario['parameter_changes'].items():
+        generated[node]['parameter_schedule'] = yaml.safe_dump(changes)
     preset = preset_parameters(scenario.get('preset', DEFAULT_PRESET))
     parameters = {}
     for node, overrides in scenario['nodes'].items():

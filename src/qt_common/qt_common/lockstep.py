@@ -9,12 +9,14 @@ In real-time mode (a real vehicle) nothing waits: each input is simply the lates
 import collections
 import time
 
+import yaml
 from rclpy import _rclpy_pybind11 as _rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.parameter import Parameter
 
 from qt_common import wire
 from qt_common.conventions import stamp_to_ns
-from qt_common.params import declare
+from qt_common.params import ParameterError, change_problem, declare, parse_parameter_schedule
 
 # Starts the log line of a lockstep node that goes on without an input on its wall-clock
 # timeout: from there on the run depends on timing (the bring-up reports such a run).
@@ -26,6 +28,12 @@ LOCKSTEP_TIMEOUT = 10.0
 # [s] how long a publisher reported lost by its liveliness lease must stay lost to count as
 # dead (LostPublishers): a starved one comes back within the next assertion, a third of a second
 LOSS_CONFIRM = 1.0
+
+
+def is_due(t, stamp):
+    """Whether something scheduled at ``t`` [s] happens at the step stamped ``stamp`` [ns] (or
+    came due before it): the rule of the plant's events and the nodes' parameter changes."""
+    return t <= stamp / 1e9 + 1e-12
 
 
 def step_period_ns(control_rate):
@@ -294,6 +302,8 @@ class LockstepNode:
     An input still missing after ``input_timeout`` wall seconds is logged and gone on without.
     """
 
+    parameter_schedule = ()  # [(t [s], name, value)] still to come (declare_parameter_schedule)
+
     def subscribe_trigger(self, msg_class, topic, profile, **kwargs):
         """Subscribe the trigger topic to :meth:`on_trigger` (through :mod:`qt_common.wire`)."""
         self._trigger_subscription = wire.create_subscription(
@@ -373,8 +383,42 @@ class LockstepNode:
                                     throttle_duration_sec=1.0)
             self.compute(force=True)
 
+    def declare_parameter_schedule(self):
+        """Declare ``parameter_schedule`` (a YAML list of {t [s], name, value}) and refuse, at
+        start, a change the node would refuse at run time (:func:`params.change_problem`);
+        call it last in ``__init__``. Each change is made at the first step stamped t or
+        later, before that step is computed, by the call the parameter service makes
+        (``set_parameters_atomically``), so it is logged, announced on /parameter_events and
+        takes effect at the same step in every run."""
+        text = declare(self, 'parameter_schedule', '[]', 'parameter changes at simulated '
+                       'times: a YAML list of {t [s], name, value}')
+        try:
+            schedule = parse_parameter_schedule(yaml.safe_load(text))
+        except (yaml.YAMLError, ValueError) as error:
+            raise ParameterError(f"{self.get_name()}: parameter 'parameter_schedule': {error}")
+        for t, name, value in schedule:
+            problem = change_problem(self, name, value)
+            if problem:
+                raise ParameterError(f'{problem} (parameter_schedule, t = {t:g} s)')
+        self.parameter_schedule = schedule
+
+    def apply_parameter_schedule(self, stamp):
+        """Make the scheduled changes due at the step stamped ``stamp`` [ns]."""
+        schedule = self.parameter_schedule
+        while schedule and is_due(schedule[0][0], stamp):
+            t, name, value = schedule.pop(0)
+            result = self.set_parameters_atomically([Parameter(name, value=value)])
+            if result.successful:
+                self.get_logger().info(f'scheduled at {t:g} s: {name} = {value!r} from the '
+                                       f'step at {stamp / 1e9:.3f} s')
+            else:  # checked at start: the node's state refuses it now
+                self.get_logger().error(f'scheduled at {t:g} s: {name} = {value!r} refused: '
+                                        f'{result.reason}')
+
     def compute(self, force=False):
         item = self.sync.next_step(force)
         while item is not None:
+            if self.parameter_schedule:
+                self.apply_parameter_schedule(item[0])
             self.on_step(*item)
             item = self.sync.next_step()

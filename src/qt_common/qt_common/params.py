@@ -25,10 +25,11 @@ class ParameterSpec:
     """What one parameter accepts."""
 
     def __init__(self, name, default, description, unit='', low=None, high=None, choices=None,
-                 live=False):
+                 live=False, refuse=None):
         self.name, self.default, self.description = name, default, description
         self.unit, self.low, self.high, self.choices = unit, low, high, choices
         self.live = live  # read at every step: a run-time change takes effect
+        self.refuse = refuse  # value -> why a run-time change to it is refused, or None
 
     def accepted(self):
         """The accepted values, as a person reads them."""
@@ -70,14 +71,16 @@ class ParameterSpec:
 
 
 def declare(node, name, default, description, unit='', low=None, high=None, choices=None,
-            live=False):
+            live=False, refuse=None):
     """Declare a checked parameter on ``node`` and return its validated value; ``live``: the
-    node reads it at every step, so a run-time change is taken (else refused).
+    node reads it at every step, so a run-time change is taken (else refused); ``refuse``,
+    for a live one: a function of a new value that says why the node cannot take that change
+    now (a string), or None.
 
     The range is checked here rather than by rclpy's descriptor alone, so that NaN and values
     of the wrong type are refused too and the message names the accepted range.
     """
-    spec = ParameterSpec(name, default, description, unit, low, high, choices, live)
+    spec = ParameterSpec(name, default, description, unit, low, high, choices, live, refuse)
     # The range is not put into the descriptor: rclpy would refuse an out-of-range override
     # with a message that does not say what is accepted. It is enforced here instead.
     unit = f' [{unit}]' if unit else ''
@@ -153,6 +156,37 @@ def check_overrides(node):
                          f'{", ".join(hints)}; it declares {", ".join(sorted(declared))}')
 
 
+SCHEDULE_FIELDS = ('t', 'name', 'value')
+
+
+def _scalar(value):
+    return isinstance(value, (bool, int, str)) or (isinstance(value, float) and
+                                                   math.isfinite(value))
+
+
+def parse_parameter_schedule(entries):
+    """[(t [s], name, value)] sorted by time (stable) from a list of {t, name, value}; a
+    ValueError names the entry and field that are wrong."""
+    if not isinstance(entries, list):
+        raise ValueError(f'expected a list of {{t, name, value}}, got {entries!r}')
+    schedule = []
+    for n, entry in enumerate(entries):
+        if not isinstance(entry, dict) or set(entry) != set(SCHEDULE_FIELDS):
+            raise ValueError(f'change {n}: needs exactly the fields t, name, value, got {entry!r}')
+        t, name, value = (entry[f] for f in SCHEDULE_FIELDS)
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) \
+                or t < 0:
+            raise ValueError(f'change {n}: t = {t!r} must be a time >= 0 [s]')
+        if not isinstance(name, str) or not name:
+            raise ValueError(f'change {n}: name = {name!r} must be a parameter name')
+        if not (_scalar(value) or (isinstance(value, list) and value
+                                   and all(_scalar(v) for v in value))):
+            raise ValueError(f'change {n}: value = {value!r} must be a finite number, a bool, '
+                             f'a string or a non-empty list of them')
+        schedule.append((float(t), name, value))
+    return sorted(schedule, key=lambda change: change[0])
+
+
 def _specs(node):
     specs = getattr(node, '_checked_parameter_specs', None)
     if specs is None:
@@ -161,21 +195,38 @@ def _specs(node):
     return specs
 
 
+def change_problem(node, name, value):
+    """Why ``node`` refuses to change its parameter ``name`` to ``value`` at run time (the
+    message a refused ``set_parameters`` gives), or None: only a declared live parameter
+    changes, to a value it accepts."""
+    spec = _specs(node).get(name)
+    if spec is None:
+        if node.has_parameter(name):
+            return None  # not one of ours (use_sim_time): rclpy's rules apply
+        declared = sorted(node._parameters)
+        close = difflib.get_close_matches(name, declared, n=1)
+        return (f'{node.get_name()}: no parameter {name!r}'
+                + (f' (did you mean {close[0]!r}?)' if close else ''))
+    problem = spec.problem(value)
+    if problem:
+        return spec.message(node, value, problem)
+    if not spec.live:
+        live = sorted(s.name for s in node._checked_parameter_specs.values() if s.live)
+        return (f'{node.get_name()}: parameter {name!r} is read at start only: restart the '
+                f'node with the new value (changed at run time: {", ".join(live) or "none"})')
+    if spec.refuse is not None:
+        reason = spec.refuse(value)
+        if reason:
+            return f'{node.get_name()}: parameter {name!r} = {value!r}: {reason}'
+    return None
+
+
 def _check_change(node, params):
     for param in params:
-        spec = node._checked_parameter_specs.get(param.name)
-        if spec is None:
-            continue
-        problem = spec.problem(param.value)
-        if problem:
-            reason = spec.message(node, param.value, problem)
-        elif not spec.live:
-            live = sorted(s.name for s in node._checked_parameter_specs.values() if s.live)
-            reason = (f'{node.get_name()}: parameter {param.name!r} is read at start only: '
-                      f'restart the node with the new value (changed at run time: '
-                      f'{", ".join(live) or "none"})')
-        else:
-            continue
-        node.get_logger().error(f'refused: {reason}')
-        return SetParametersResult(successful=False, reason=reason)
+        if param.name not in node._checked_parameter_specs:
+            continue  # being declared, or not one of ours
+        reason = change_problem(node, param.name, param.value)
+        if reason:
+            node.get_logger().error(f'refused: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
     return SetParametersResult(successful=True)

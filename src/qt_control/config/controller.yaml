@@ -11,7 +11,8 @@
 /**:
   ros__parameters:
     vehicle: ardrone2
-    law: linear_feedback
+    law: linear_feedback       # may be changed in flight (not to or from ibvs): the new law
+                               # starts from the state at the next step
     control_rate: 500.0        # [Hz]
     lockstep: true             # wait for the reference stamped t_k
     reference_period_steps: 1  # [steps] the reference comes every this many steps
@@ -28,7 +29,7 @@
                                # same chain (beyond (5.3), which has none)
     #
     # The chapter 3-4 laws. Each section is the law's gains dataclass (the node parameters
-    # <law>.<field>, see make_law in qt_control/nodes/controller.py); the values equal the
+    # <law>.<field>, see declare_gains in qt_control/nodes/controller.py); the values equal the
     # dataclass defaults (tests/test_law_presets.py checks it, so the two cannot drift), and the
     # module docstring of each law gives the derivation of every change. z and yaw of the
     # chapter 3 Euler laws (LB, NLB, NS): Table 3.1 gives none; they are the z and yaw gains of

@@ -189,6 +189,9 @@ class ChainLaw:
         self.inertia = vehicle.inertia
         self.x_params, self.y_params = x_params, y_params
 
+    def start(self, state, desired):
+        """Take over the flight (:mod:`qt_control.law`): memoryless, nothing to set."""
+
     def update(self, state, reference):
         """u1 by (3.1), tau = J (tau~_phi, tau~_theta, tau~_psi) with the chain law on x, y."""
         e = euler_errors(state, reference)

@@ -244,9 +244,16 @@ class FiniteTimeSlidingMode:
     def reset(self):
         """Forget the trajectory: the next update starts a new one from the vehicle."""
         self.trajectory = None
+        self.initial_velocity = (0.0, 0.0)  # [m/s] the generator's start, x and y
         self.start_stamp = None
         self.last_stamp = None
         self.desired = None  # DesiredAttitude of the last update
+
+    def start(self, state, desired):
+        """Take over the flight (:mod:`qt_control.law`): the generator starts anew at
+        the vehicle's position and horizontal velocity."""
+        self.reset()
+        self.initial_velocity = tuple(state.velocity[:2])
 
     def _trajectory_reference(self, state, target):
         """(position, velocity, acceleration, jerk) of xi_c, world frame, z_c = z_T."""
@@ -254,7 +261,8 @@ class FiniteTimeSlidingMode:
         traj = self.trajectory
         if traj is None or math.dist(traj.target, target[:2]) > gains.retarget_distance:
             if traj is None:
-                start, velocity, acceleration = state.position[:2], (0.0, 0.0), (0.0, 0.0)
+                start, velocity = state.position[:2], self.initial_velocity
+                acceleration = (0.0, 0.0)
             else:
                 start, velocity, acceleration, _ = traj.sample()
             self.trajectory = traj = FiniteTimeTrajectory(

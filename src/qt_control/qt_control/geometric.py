@@ -100,9 +100,9 @@ class GeometricControl:
                                                           gains.attitude_damping))
         self.previous = None
 
-    def reset(self):
-        """Forget the previous q_d (the next one starts with q_d0 >= 0)."""
-        self.previous = None
+    def start(self, state, desired):
+        """Take over the flight (:mod:`qt_control.law`): q_d continues ``desired``."""
+        self.previous = tuple(desired)
 
     def desired_force(self, state, reference):
         """F [N] of Lee (15) in map, after the safety limits on its direction."""

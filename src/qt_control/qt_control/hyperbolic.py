@@ -230,6 +230,9 @@ class HyperbolicSaturation:
         self.gains = gains
         self.desired = None  # DesiredAttitude of the last update
 
+    def start(self, state, desired):
+        """Take over the flight (:mod:`qt_control.law`): memoryless, nothing to set."""
+
     def update(self, state, reference):
         """u1 [N], tau [N m] and q_d of HSC for ``state`` and ``reference``."""
         gains = self.gains

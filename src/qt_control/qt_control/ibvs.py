@@ -96,6 +96,11 @@ class ImageBasedVisualServoing:
         self.horizontal_acceleration = (0.0, 0.0)  # U_x, U_y [m/s^2] of the last update
         self.cascade.reset()
 
+    def start(self, state, desired):
+        """Take over the flight (:mod:`qt_control.law`): q_d continues ``desired``."""
+        self.reset()
+        self.cascade.reset(desired)
+
     def set_track(self, track):
         """The latest :class:`qt_common.camera.ImageTrack` (or None)."""
         self.track = track

@@ -1,8 +1,13 @@
 """The interface every control law implements, and the plain data it exchanges.
 
 A law is a class with no ROS import: built from the vehicle and its gains, it maps
-``update(state, reference)`` to a :class:`ControlOutput`. The controller node picks one by
-name from :data:`LAWS` and decides what to do when an output is not valid.
+``update(state, reference)`` to a :class:`ControlOutput`. ``start(state, desired)`` is called
+before the first update of a law that takes over a flight at ``state`` (a VehicleState) from
+another law whose last desired attitude was ``desired`` (w, x, y, z): what the law keeps between
+updates starts from them (q_d continues ``desired``'s hemisphere; a trajectory generator starts
+at the vehicle's position and velocity), so that a switch brings no bump of the law's own
+making; a memoryless law has nothing to set. The controller node picks a law by name from
+:data:`qt_control.laws.LAWS` and decides what to do when an output is not valid.
 """
 from collections import namedtuple
 

@@ -75,6 +75,9 @@ class LinearFeedback:
         self.gains = gains
         self.k = gain_matrix(vehicle.mass, vehicle.inertia, gains)
 
+    def start(self, state, desired):
+        """Take over the flight (:mod:`qt_control.law`): memoryless, nothing to set."""
+
     def error_state(self, state, reference):
         """x - x_ref, with horizontal errors in the reference heading's frame.
 

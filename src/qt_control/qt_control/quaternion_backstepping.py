@@ -231,8 +231,9 @@ class QuaternionCascade:
         self.gains = gains
         self.previous = None
 
-    def reset(self):
-        self.previous = None
+    def reset(self, previous=None):
+        """Make the next q_d continuous with ``previous`` (w, x, y, z); None: q_d0 >= 0."""
+        self.previous = None if previous is None else tuple(previous)
 
     def output(self, state, u, yaw, jerk=None, yaw_rate=0.0):
         """ControlOutput for the virtual input ``u`` [m/s^2] and desired heading ``yaw`` [rad];
@@ -266,9 +267,9 @@ class QuaternionBackstepping:
         self.gains = gains
         self.cascade = QuaternionCascade(vehicle, gains)
 
-    def reset(self):
-        """Forget the previous q_d (the next one starts with q_d0 >= 0)."""
-        self.cascade.reset()
+    def start(self, state, desired):
+        """Take over the flight (:mod:`qt_control.law`): q_d continues ``desired``."""
+        self.cascade.reset(desired)
 
     def virtual_input(self, state, reference):
         """U of (3.80) [m/s^2] for ``state`` and ``reference`` (before the safety limits)."""

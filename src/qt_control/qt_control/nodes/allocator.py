@@ -129,6 +129,7 @@ class Allocator(LockstepNode, Node):
             self.subscribe_input('compensation', ControlEffort, 'control/compensation',
                                  qos.LIVELY)
             self.subscribe_input('supervisor', SupervisorState, 'supervisor/state', qos.LIVELY)
+        self.declare_parameter_schedule()
         self.get_logger().info(f'mode {self.mode} for {vehicle.name}'
                                f'{", with the observer" if self.use_observer else ""}')
 

@@ -1,5 +1,12 @@
 """The ``controller`` node: runs the selected control law and publishes u_n on ``control/nominal``.
 
+``law`` may change during a flight (``./qt param set controller law LAW``, or a scenario's
+set_parameter event, made at the step stamped t): the node builds the new law from its
+``<law>.*`` gains when the change is asked (a refused gain refuses the change), and from the
+next step flies it, started from the vehicle's state and the last desired attitude
+(:mod:`qt_control.law`). A change to or from ``ibvs`` is refused: only a node started with it
+subscribes ``target/track``.
+
 Each control step is triggered by ``odom`` stamped t_k; in lockstep it waits for the
 ``reference`` of that step (every ``reference_period_steps`` steps). Inputs that are not
 finite, or a reference that does not come within ``input_timeout``, give the safe hold output
@@ -24,7 +31,7 @@ torque. In yaw-rate mode (yaw given up, the vehicle spins) ``emergency_law`` =
 ``thrust_direction`` flies the override with :class:`qt_control.thrust_direction.
 ThrustDirectionFeedback` ((5.3)'s gains on the thrust direction: the Euler-angle laws lose
 a spinning vehicle), with the ``linear_feedback.*`` gains when that is the law, else the
-linear_feedback preset (controller.yaml); ``nominal`` keeps the configured law.
+linear_feedback preset (controller.yaml); ``nominal`` keeps the law flying.
 """
 import dataclasses
 import math
@@ -71,15 +78,11 @@ def declare_gains(node, name):
     return gains
 
 
-def make_law(node, name, vehicle, **extra):
-    """Build the law called ``name`` from its declared gains (:func:`declare_gains`); ``extra``
-    goes to the law's constructor (the camera, for ibvs)."""
+def build_law(name, vehicle, gains, **extra):
+    """The law called ``name`` with ``gains`` ({field: value}); ``extra`` goes to its
+    constructor (the camera, for ibvs). ValueError when the law refuses its gains."""
     law_class, gains_class = LAWS[name]
-    gains = declare_gains(node, name)
-    try:
-        return law_class(vehicle, gains=gains_class(**gains), **extra)
-    except ValueError as error:
-        raise ParameterError(f'{node.get_name()}: {name} gains refused: {error}')
+    return law_class(vehicle, gains=gains_class(**gains), **extra)
 
 
 def supervisor_override(msg):
@@ -104,7 +107,9 @@ class Controller(LockstepNode, Node):
     def __init__(self):
         super().__init__('controller')
         vehicle = declare_vehicle(self)
-        law_name = declare(self, 'law', 'linear_feedback', 'control law', choices=tuple(LAWS))
+        law_name = declare(self, 'law', 'linear_feedback', 'control law (may be changed at run '
+                           'time, except to or from ibvs)', choices=tuple(LAWS), live=True,
+                           refuse=self.refuse_law)
         control_rate = declare(self, 'control_rate', 500.0, 'control rate', 'Hz', 10.0, 2000.0)
         lockstep = declare(self, 'lockstep', True, 'wait for the inputs stamped t_k')
         period = declare(self, 'reference_period_steps', 1,
@@ -116,22 +121,25 @@ class Controller(LockstepNode, Node):
         if self.use_supervisor:
             inputs['supervisor'] = StampedInput(1, lag=1)
         self.uses_track = law_name == 'ibvs'
+        extra = {}
         if self.uses_track:
             track_period = declare(self, 'track_period_steps', 17,
                                    'target/track comes every this many control steps (the '
                                    "plant's camera frames)", 'steps', 1, 10000)
-            self.law = make_law(self, law_name, vehicle, camera=declare_camera(self))
+            extra['camera'] = declare_camera(self)
             inputs['track'] = StampedInput(track_period)
-        else:
-            self.law = make_law(self, law_name, vehicle)
-        for other in LAWS:
-            if other != law_name:
-                declare_gains(self, other)
+        self.vehicle = vehicle
+        self.gains = {name: declare_gains(self, name) for name in LAWS}
+        try:
+            self.law = build_law(law_name, vehicle, self.gains[law_name], **extra)
+        except ValueError as error:
+            raise ParameterError(f'{self.get_name()}: {law_name} gains refused: {error}')
+        self.laws = {law_name: self.law}  # built so far, by name: a switch back reuses one
         emergency = declare(self, 'emergency_law', 'thrust_direction',
                             'law for the supervisor\'s yaw-rate mode (a spinning vehicle)',
                             choices=('thrust_direction', 'nominal'))
         if emergency == 'nominal':
-            self.emergency_law = self.law
+            self.emergency_law = None  # the law flying at the time
         else:
             gains = self.law.gains if law_name == 'linear_feedback' else LinearFeedbackGains()
             self.emergency_law = ThrustDirectionFeedback(vehicle, gains)
@@ -159,9 +167,31 @@ class Controller(LockstepNode, Node):
             # a dead tracker: its last track is held, grows old, and the law holds position
             self.subscribe_input('track', TargetTrack, 'target/track',
                                  qos.LIVELY if lockstep else qos.LOCKSTEP, hold_when_lost=True)
-        self.get_logger().info(f'law {law_name} for {vehicle.name} (yaw-rate mode: '
-                               f'{self.emergency_law.name}), '
+        self.declare_parameter_schedule()
+        self.get_logger().info(f'law {law_name} for {vehicle.name} (yaw-rate mode: {emergency}), '
                                f'{"lockstep" if lockstep else "real time"}')
+
+    def refuse_law(self, name):
+        """Why the node cannot switch to the law ``name`` now, or None (it is then built)."""
+        if name != self.law.name and 'ibvs' in (name, self.law.name):
+            return ('ibvs reads target/track, which the node subscribes only when it starts '
+                    'with ibvs: choose it at start')
+        if name not in self.laws:
+            try:
+                self.laws[name] = build_law(name, self.vehicle, self.gains[name])
+            except ValueError as error:
+                return f'its gains are refused: {error}'
+        return None
+
+    def switch_law(self, stamp, state):
+        """From this step on, fly the law the ``law`` parameter names (a run-time change),
+        started from ``state`` and the last desired attitude (:mod:`qt_control.law`)."""
+        name = self.get_parameter('law').value
+        if name == self.law.name:
+            return
+        previous, self.law = self.law.name, self.laws[name]
+        self.law.start(state, self.last_output.desired_quaternion)
+        self.get_logger().info(f'law {previous} -> {name} from the step at {stamp / 1e9:.3f} s')
 
     def on_step(self, stamp, odom, inputs):
         if self.uses_track:
@@ -208,6 +238,8 @@ class Controller(LockstepNode, Node):
             state = state_from_odometry(odom)
             if not is_finite_state(state):
                 raise ValueError('odom has non-finite values')
+            self.switch_law(stamp, state)
+            law = self.law
             if setpoint is None:
                 reference = self.hold_before_reference(state)
             else:
@@ -221,7 +253,7 @@ class Controller(LockstepNode, Node):
                     yaw = euler_from_quaternion(state.quaternion)[2]
                     reference = supervised_reference(override, yaw, reference.yaw)
                     if override.yaw_rate_mode:
-                        law = self.emergency_law
+                        law = self.emergency_law or law
                 output = law.update(state, reference)
             if not all(math.isfinite(v) for v in (output.thrust, *output.torque)):
                 raise ValueError(f'law {law.name} produced a non-finite output')

@@ -236,6 +236,7 @@ class Observer(LockstepNode, Node):
         self.subscribe_input('command', MotorCommand, 'motors/command', qos.LOCKSTEP)
         self.subscribe_input('nominal', ControlEffort, 'control/nominal', qos.LIVELY)
         self.subscribe_input('reference', TrajectorySetpoint, 'reference', qos.LOCKSTEP)
+        self.declare_parameter_schedule()
         self.get_logger().info(f'UDE + rotor faults + supervisor for {vehicle.name}, '
                                f'epsilon_m {self.supervisor.loe_threshold:.2f}, '
                                f'{"lockstep" if lockstep else "real time"}')

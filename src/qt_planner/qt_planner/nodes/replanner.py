@@ -173,6 +173,7 @@ class Replanner(LockstepNode, Node):
                                  qos.LIVELY if lockstep else qos.LOCKSTEP)
         elif self.follow_target:
             self.subscribe_input('target', Odometry, 'target/odom', qos.LOCKSTEP)
+        self.declare_parameter_schedule()
         self.get_logger().info(
             f'MPC preset {preset}{" constrained" if constrained else ""}, replanning every '
             f'{self.replan_period} steps, '

@@ -18,7 +18,7 @@ from sensor_msgs.msg import CameraInfo, Image, Imu
 
 from qt_common import qos, wire
 from qt_common.conventions import BODY_FRAME, MOTOR_COUNT, ns_to_stamp, quaternion_to_ros
-from qt_common.lockstep import LOCKSTEP_TIMEOUT, step_period_ns
+from qt_common.lockstep import LOCKSTEP_TIMEOUT, is_due, step_period_ns
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare, declare_vehicle
 from qt_common.state import VehicleState, fill_odometry
@@ -178,7 +178,7 @@ class Plant(Node):
         t = self.stamp_ns / 1e9
         if self.target is not None:
             self.target.step(1.0 / self.control_rate, t)
-        while self.schedule and self.schedule[0][0] <= t + 1e-12:
+        while self.schedule and is_due(self.schedule[0][0], self.stamp_ns):
             _, kwargs = self.schedule.pop(0)
             self.get_logger().info(f't = {t:.3f} s: {self.events.apply(t, **kwargs)}')
         self.events.update(t)
