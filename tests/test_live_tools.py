@@ -1,9 +1,13 @@
-"""`qt node|topic|param` against a live run, and `qt bag info`: the ros2 habits without ros2.
+"""`qt node|topic|param` against a live run, and `qt bag info`: the ros2 habits without ros2;
+the run's Foxglove live view (`qt run --live PORT`) read by a WebSocket client.
 
 One lockstep wind hover (ch5_wind_hover, its duration raised so that it outlives the tests) is
 flown in the background on the suite's ROS domain; the tools find it there (ROS_DOMAIN_ID)."""
+import json
 import os
 import signal
+import socket
+import struct
 import subprocess
 import sys
 import time
@@ -25,8 +29,8 @@ def qt(*args, timeout=60):
 class LiveRun:
     """The background run: its node list, its directory, and stop() (idempotent)."""
 
-    def __init__(self, run, out, nodes):
-        self.run, self.out, self.nodes = run, out, nodes
+    def __init__(self, run, out, nodes, port=None):
+        self.run, self.out, self.nodes, self.port = run, out, nodes, port
 
     def stop(self):
         if self.run.poll() is None:
@@ -38,8 +42,12 @@ class LiveRun:
 @pytest.fixture(scope='module')
 def live(tmp_path_factory):
     out = tmp_path_factory.mktemp('live') / 'run'
+    with socket.socket() as probe:  # a free port for the live view
+        probe.bind(('127.0.0.1', 0))
+        port = probe.getsockname()[1]
     run = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'run', 'ch5_wind_hover',
-                            '--out', str(out), '--set', 'plant.duration=600'], cwd=ROOT,
+                            '--out', str(out), '--set', 'plant.duration=600',
+                            '--live', str(port)], cwd=ROOT,
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
@@ -50,7 +58,7 @@ def live(tmp_path_factory):
             assert run.poll() is None, run.stderr.read()
         else:
             pytest.fail(f'the run did not come up: {listed.stdout} {listed.stderr}')
-        live_run = LiveRun(run, out, listed.stdout.split())
+        live_run = LiveRun(run, out, listed.stdout.split(), port)
         yield live_run
     finally:
         LiveRun(run, out, []).stop()
@@ -123,6 +131,45 @@ def test_what_is_not_there_is_named_with_what_is(live):
     assert '/controller' in node.stderr
     name = qt('param', 'get', 'controller', 'lawn')
     assert name.returncode == 2 and "no parameter 'lawn'" in name.stderr
+
+
+def test_the_live_view_serves_the_topics_to_a_foxglove_client(live):
+    """A client speaking the Foxglove SDK's WebSocket protocol is told every channel with the
+    recorder's ros2msg definition, subscribes, and decodes /odom and /motors/command."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from websockets.sync.client import connect
+    from qt_bringup.msg_definitions import message_definition
+    from qt_msgs.msg import MotorCommand
+    wanted = {'/odom': Odometry, '/motors/command': MotorCommand}
+    with connect(f'ws://127.0.0.1:{live.port}', subprotocols=['foxglove.sdk.v1'],
+                 open_timeout=10) as client:
+        assert json.loads(client.recv(timeout=10))['op'] == 'serverInfo'
+        channels = {}
+        while not set(wanted) <= set(channels):
+            message = json.loads(client.recv(timeout=10))
+            if message['op'] == 'advertise':
+                channels.update({c['topic']: c for c in message['channels']})
+        for topic, msg_class in wanted.items():
+            channel = channels[topic]
+            type_name = f'{msg_class.__module__.split(".")[0]}/msg/{msg_class.__name__}'
+            assert (channel['encoding'], channel['schemaEncoding'], channel['schemaName']) == \
+                ('cdr', 'ros2msg', type_name)
+            assert channel['schema'] == message_definition(type_name)
+        ids = {n: channels[topic]['id'] for n, topic in enumerate(wanted)}
+        client.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+            {'id': n, 'channelId': channel} for n, channel in ids.items()]}))
+        decoded = {}
+        while len(decoded) < len(wanted):
+            frame = client.recv(timeout=10)
+            if isinstance(frame, bytes) and frame[0] == 1:  # message data
+                subscription, _ = struct.unpack_from('<IQ', frame, 1)
+                topic = list(wanted)[subscription]
+                decoded[topic] = deserialize_message(frame[13:], wanted[topic])
+    assert decoded['/odom'].header.frame_id == 'map'
+    assert -0.1 < decoded['/odom'].pose.pose.position.z < 2.0
+    assert len(decoded['/motors/command'].command) == 4
+    assert all(0.0 <= c <= 1.0 for c in decoded['/motors/command'].command)
 
 
 def test_the_parameter_set_took_effect_from_a_step_on_as_recorded(live):

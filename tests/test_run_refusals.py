@@ -102,3 +102,18 @@ def test_a_track_reader_out_of_step_with_the_camera_is_refused(tmp_path, scenari
     result = qt_run(scenario, '--out', str(tmp_path / 'run'), '--set', change, timeout=120)
     assert result.returncode == 2, result.stderr[-2000:]
     assert reader in result.stderr and 'frame every' in result.stderr
+
+
+def test_a_live_view_port_in_use_is_refused(tmp_path):
+    """Given --live on a port another program serves, `qt run` exits 2 naming the port, before
+    anything starts (the recorder would otherwise die at start and the bag with it)."""
+    import socket
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        result = qt_run('hover', '--out', str(tmp_path / 'run'), '--live', str(port),
+                        timeout=120)
+    assert result.returncode == 2, result.stderr[-2000:]
+    assert f'--live {port}: cannot serve on 127.0.0.1:{port}' in result.stderr
+    assert not (tmp_path / 'run').exists()

@@ -186,7 +186,7 @@ class Run:
     """A scenario run: processes, graph checks, the START event, monitoring, shutdown."""
 
     def __init__(self, scenario, out_dir, realtime=False, overrides=None, record=True,
-                 strict_realtime=False, priority=FLIGHT_PRIORITY):
+                 strict_realtime=False, priority=FLIGHT_PRIORITY, live=None):
         self.scenario = scenario
         self.out_dir = out_dir
         self.realtime = realtime
@@ -195,6 +195,7 @@ class Run:
         self.scheduling = None    # {node: its scheduling policy} of a real-time run
         self.overrides = overrides or {}
         self.record = record
+        self.live = live  # (host, port) of the recorder's Foxglove live view, or None
         self.processes = {}
         self.status = None
         self.flight_wall_time = None  # [s] wall time from START to the plant's finished
@@ -234,9 +235,11 @@ class Run:
         if self.record:
             bag_dir = self.bag_dir = os.path.join(self.out_dir, 'bag')
             recorder_params = os.path.join(self.out_dir, 'params', 'recorder.yaml')
+            params = {'output_dir': bag_dir}
+            if self.live:
+                params['live_host'], params['live_port'] = self.live
             with open(recorder_params, 'w', encoding='utf-8') as stream:
-                yaml.safe_dump({'recorder': {'ros__parameters': {'output_dir': bag_dir}}},
-                               stream)
+                yaml.safe_dump({'recorder': {'ros__parameters': params}}, stream)
             self.processes['recorder'] = NodeProcess('recorder', *RECORDER, [recorder_params],
                                                      log_dir, env)
         prefix = []

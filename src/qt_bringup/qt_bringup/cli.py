@@ -2,7 +2,7 @@
 
   demo [--out DIR]      the headline scenario (pursuit_demo), recorded, with its report
   test [PYTEST ARGS]    the test suite
-  run SCENARIO [--seed N] [--preset NAME] [--out DIR]
+  run SCENARIO [--seed N] [--preset NAME] [--out DIR] [--live [PORT]]
                [--realtime | --strict-realtime [--priority P]] [--set NODE.PARAM=VALUE ...]
   scenarios             the scenario library: what each flies and the outcome it states
   sweep SPEC [--out DIR] [--workers N | --engine dask --scheduler ADDRESS]
@@ -20,6 +20,8 @@
   param list NODE | param get NODE NAME | param set NODE NAME VALUE   [--domain D]
                         ros2-like tools on a running graph (qt_bringup.live)
   bag info BAG          a bag's duration, topics, types and counts
+  bag play BAG [--rate R] [--topics T ...] [--clock] [--live [PORT]] [--domain D]
+                        publish a bag's messages again (recorded QoS, pace and stamps)
   report BAG [BAG ...] [--out DIR] [--after T]
                         report of recorded runs: report.md with its plots, and report.html,
                         one self-contained page (figures embedded, no network needed)
@@ -37,6 +39,7 @@ import sys
 from qt_bringup.criteria import describe
 from qt_bringup.domains import DomainError
 from qt_bringup.live import LiveError
+from qt_bringup.live_view import DEFAULT_PORT, LOCALHOST, port_problem
 from qt_bringup.scenario import (DEFAULT_PRESET, ScenarioError, library, load_scenario,
                                  preset_parameters)
 from qt_bringup.scheduling import FLIGHT_PRIORITY, MAX_PRIORITY
@@ -115,16 +118,33 @@ def run_scenario(args):
         raise ScenarioError(f'--priority {args.priority}: the SCHED_FIFO priority of a real-time '
                             f'run\'s flight nodes, 1-{MAX_PRIORITY}, or 0 for normal scheduling; '
                             f'with --realtime or --strict-realtime only')
+    if args.live is not None and port_problem(args.live, args.live_host):
+        raise ScenarioError(port_problem(args.live, args.live_host))
     check_parameters(run_parameters(scenario, overrides, realtime))
     out = os.path.abspath(args.out or default_out_dir(scenario['name']))
     priority = FLIGHT_PRIORITY if args.priority is None else args.priority
+    live = None if args.live is None else (args.live_host, args.live)
+    if live:
+        print(f'live view: ws://{args.live_host}:{args.live} (Foxglove: Open connection, '
+              f'Foxglove WebSocket)', file=sys.stderr)
     summary = Run(scenario, out, realtime=realtime, overrides=overrides,
-                  strict_realtime=args.strict_realtime, priority=priority).execute()
+                  strict_realtime=args.strict_realtime, priority=priority,
+                  live=live).execute()
     print('\n'.join(report_lines(summary)), file=sys.stderr)
     print(out)
     if summary['outcome'] == 'interrupted':
         return 130
     return 0 if summary['outcome'] == 'passed' else 1
+
+
+def add_live_options(parser):
+    """--live [PORT] and --live-host: a Foxglove live view of what is recorded or played."""
+    parser.add_argument('--live', nargs='?', type=int, const=DEFAULT_PORT, metavar='PORT',
+                        help=f'serve the topics on a Foxglove WebSocket as they come (port '
+                             f'default {DEFAULT_PORT}; open it in the Foxglove app)')
+    parser.add_argument('--live-host', default=LOCALHOST, metavar='HOST',
+                        help=f'address the live view binds to (default {LOCALHOST}: this '
+                             f'machine only)')
 
 
 def add_live_commands(sub):
@@ -317,6 +337,7 @@ def main(argv=None):
                           f'{FLIGHT_PRIORITY}; 0: normal scheduling)')
     run.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
                      help='override a node parameter (repeatable)')
+    add_live_options(run)
     sub.add_parser('scenarios', help='list the scenario library')
     sweep = sub.add_parser('sweep', help='fly a scenario over a grid of values (resumable)')
     sweep.add_argument('spec', help='a sweep spec file, or a name in the sweep library')
@@ -347,6 +368,16 @@ def main(argv=None):
     info = bag_commands.add_parser('info', help="a bag's files, duration and topics with "
                                                 'their types and counts (as ros2 bag info)')
     info.add_argument('bag', help='a bag directory or a run directory')
+    play = bag_commands.add_parser('play', help="publish a bag's messages again, with their "
+                                                'recorded QoS and pace (as ros2 bag play)')
+    play.add_argument('bag', help='a bag directory or a run directory')
+    play.add_argument('--rate', type=float, default=1.0, help='pace factor (default 1)')
+    play.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
+    play.add_argument('--clock', action='store_true',
+                      help='also publish /clock, the run\'s simulated time (use_sim_time)')
+    play.add_argument('--domain', type=int, help='ROS domain to play on (default: '
+                                                 'ROS_DOMAIN_ID, the only run going, or 0)')
+    add_live_options(play)
     add_live_commands(sub)
     replay = sub.add_parser('replay', help="play a run's inputs of one node into a new "
                                            'process of it; compare its output with the bag')
@@ -392,6 +423,9 @@ def main(argv=None):
         if args.command == 'bag' and args.bag_command == 'info':
             from qt_bringup.live import bag_info
             return bag_info(args)
+        if args.command == 'bag' and args.bag_command == 'play':
+            from qt_bringup.bag_play import bag_play
+            return bag_play(args)
         if args.command == 'bag':
             return run_bag(args)
         if args.command in ('node', 'topic', 'param'):

@@ -10,7 +10,6 @@ The subscriptions are best effort and volatile, so they match every publisher (l
 latched, sensor) without slowing it down: a lockstep graph does not wait for them.
 """
 import glob
-import importlib
 import os
 import sys
 import time
@@ -18,6 +17,7 @@ import time
 import yaml
 
 from qt_bringup.domains import held_domains, user_domain
+from qt_bringup.msg_definitions import message_class
 
 DISCOVERY = 3.0  # [s] at most, to listen for what was asked for
 STABLE = 0.5     # [s] a listing waits until the graph stayed the same this long
@@ -28,8 +28,9 @@ class LiveError(RuntimeError):
     """What was asked for is not in the graph; the message says what is."""
 
 
-def graph_domain(domain=None, environ=os.environ):
-    """The domain to look at (module docstring); LiveError when it is not clear."""
+def graph_domain(domain=None, environ=os.environ, idle=None):
+    """The domain to look at (module docstring), ``idle`` when no run is going (None: a
+    LiveError); LiveError when it is not clear."""
     if domain is not None:
         return domain
     user = user_domain(environ)
@@ -38,6 +39,8 @@ def graph_domain(domain=None, environ=os.environ):
     held = held_domains()
     if len(held) == 1:
         return held[0]
+    if not held and idle is not None:
+        return idle
     if not held:
         raise LiveError('no ./qt run is going (no ROS domain is held); start one, or give '
                         '--domain D')
@@ -102,11 +105,6 @@ class Graph:
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
-
-def message_class(type_name):
-    """The Python class of ``pkg/msg/Name``."""
-    package, kind, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 def message_data(msg, no_arr=False):
@@ -297,15 +295,19 @@ def param_set(args):
     return 0
 
 
+def bag_directory(path):
+    """The bag directory of a bag or run directory; LiveError when there is none."""
+    directory = os.path.join(path, 'bag') if os.path.isdir(os.path.join(path, 'bag')) else path
+    if not os.path.isfile(os.path.join(directory, 'metadata.yaml')):
+        raise LiveError(f'{path}: no bag (metadata.yaml) here; a run directory or its bag/')
+    return directory
+
+
 def bag_info(args):
     """Files, duration, start, end and per-topic counts of a bag, like ``ros2 bag info``."""
     from pathlib import Path
     from rosbags.highlevel import AnyReader
-    directory = args.bag
-    if os.path.isdir(os.path.join(directory, 'bag')):
-        directory = os.path.join(directory, 'bag')
-    if not os.path.isfile(os.path.join(directory, 'metadata.yaml')):
-        raise LiveError(f'{args.bag}: no bag (metadata.yaml) here; a run directory or its bag/')
+    directory = bag_directory(args.bag)
     with AnyReader([Path(directory)]) as reader:
         files = sorted(os.path.basename(p) for p in glob.glob(os.path.join(directory, '*.mcap')))
         size = sum(os.path.getsize(os.path.join(directory, f)) for f in files)

@@ -9,6 +9,7 @@ byte for byte.
 """
 
 import functools
+import importlib
 import json
 import re
 from pathlib import Path
@@ -34,6 +35,13 @@ def _split(type_name):
         raise ValueError(f'message type name not understood: {type_name!r}')
     package, namespace, name = match.groups()
     return package, namespace or 'msg', name
+
+
+def message_class(type_name):
+    """The Python message class of 'pkg/msg/Type' (or 'pkg/Type'); ImportError or
+    AttributeError when it is not installed, ValueError for a malformed name."""
+    package, namespace, name = _split(type_name)
+    return getattr(importlib.import_module(f'{package}.{namespace}'), name)
 
 
 def _interface_file(type_name, suffix):

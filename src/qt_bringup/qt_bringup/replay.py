@@ -12,7 +12,6 @@ the stall is counted. A deterministic node then publishes the same bytes; a chan
 one shows where its output departs (:func:`differences`).
 """
 import bisect
-import importlib
 import math
 import os
 import signal
@@ -29,6 +28,7 @@ from rclpy.serialization import deserialize_message
 from qt_bringup.bag_reader import read_raw_with_types
 from qt_bringup.bringup import executable
 from qt_bringup.domains import DomainClaim
+from qt_bringup.msg_definitions import message_class
 from qt_bringup.run_parameters import parameter_files
 from qt_bringup.scenario import NODES, ScenarioError
 from qt_common import qos
@@ -41,11 +41,6 @@ STALL = 1.0           # [s] wait for a due output, then send the next input anyw
 MAX_STALLS = 5        # then the inputs go out without waiting
 FEEDBACK_SHARE = 0.8  # see feedback_inputs
 
-
-def message_class(type_name):
-    """The Python class of a ROS type name such as 'nav_msgs/msg/Odometry'."""
-    package, kind, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 class ReplayError(RuntimeError):

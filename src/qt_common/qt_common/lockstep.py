@@ -14,7 +14,7 @@ from rclpy import _rclpy_pybind11 as _rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
 
-from qt_common import wire
+from qt_common import qos, wire
 from qt_common.conventions import stamp_to_ns
 from qt_common.params import ParameterError, change_problem, declare, parse_parameter_schedule
 
@@ -48,10 +48,12 @@ class StampedInput:
     multiples of p (in between, the one stamped at the last multiple is used); 0: never waited
     for (the latest one stamped at or before t_k is used, if any). ``lag`` = 1 asks for the
     message of the step before (t_{k-1}, e.g. the motor command applied until t_k); at step 0
-    there is none and nothing is waited for.
+    there is none and nothing is waited for. The newest ``keep`` messages are kept: as many as
+    the lockstep QoS history, so that an input that runs ahead of the trigger (a bag played at
+    the recorded pace into a node that lags) is not lost before its step comes.
     """
 
-    def __init__(self, period, lag=0, keep=64):
+    def __init__(self, period, lag=0, keep=qos.LOCKSTEP.depth):
         self.period = period
         self.lag = lag
         self._messages = collections.OrderedDict()

@@ -2,7 +2,9 @@
 
 Parameters: ``output_dir`` (the bag directory to create; required, must not exist),
 ``discovery_period`` [s] (how often the graph is searched for new topics), ``exclude_topics``
-(fully qualified names not to record).
+(fully qualified names not to record), ``live_port`` (-1, the default: none; else every
+recorded message is also served there on a Foxglove WebSocket, qt_bringup.live_view; 0: any
+free port) and ``live_host`` (127.0.0.1).
 
 Like ``ros2 bag record --all``, it subscribes to each topic that has a publisher once it
 appears, requesting what all its publishers offer (reliable only if all are reliable,
@@ -15,7 +17,6 @@ On SIGINT or SIGTERM it drains until 0.3 s pass without a message (at most 3 s; 
 signal ends the drain at once), closes the bag and exits 0.
 """
 
-import importlib
 import os
 import sys
 import time
@@ -30,9 +31,11 @@ from rclpy.qos import (
 from rclpy.signals import SignalHandlerOptions
 
 from qt_bringup.bag_writer import BagWriter
-from qt_bringup.msg_definitions import message_definition, type_hash
+from qt_bringup.live_view import LOCALHOST, LiveView, Sinks
+from qt_bringup.msg_definitions import message_class, message_definition, type_hash
 from qt_common.node_main import DELIVERED, StopRequest, end_if_stuck
 
+LIVE_VIEW_AT = 'live view at'  # the log line that gives the live view's address
 READER_DEPTH = 5000
 MAX_WAIT_NS = 100_000_000      # bounds how long a signal waits to be seen
 # After a take the recorder sleeps this long, so that it wakes once per batch of messages, not
@@ -71,11 +74,6 @@ def reader_qos(offers):
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
-
-def message_class(type_name):
-    """The Python message class of 'pkg/msg/Type'."""
-    package, namespace, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{package}.{namespace}'), name)
 
 
 class Recorder:
@@ -177,7 +175,8 @@ class Recorder:
 
 
 def _parameters(node):
-    """(output_dir, discovery period [ns], excluded topics), or a ValueError saying why not."""
+    """(output_dir, discovery period [ns], excluded topics, live port, live host), or a
+    ValueError saying why not."""
     output_dir = node.declare_parameter('output_dir', '').value
     try:
         period = node.declare_parameter('discovery_period', 0.1, ParameterDescriptor(
@@ -186,24 +185,42 @@ def _parameters(node):
     except InvalidParameterValueException as error:
         raise ValueError(f'discovery_period must be within [0.01, 10] s: {error}') from None
     exclude = node.declare_parameter('exclude_topics', Parameter.Type.STRING_ARRAY).value or []
+    live_port = node.declare_parameter('live_port', -1).value
+    live_host = node.declare_parameter('live_host', LOCALHOST).value
     if not output_dir:
         raise ValueError('parameter output_dir is required (the bag directory to create)')
-    return output_dir, int(period * 1e9), exclude
+    if type(live_port) is not int or not -1 <= live_port <= 65535:
+        raise ValueError(f'live_port = {live_port!r}: -1 (no live view), 0 (any free port) or '
+                         f'a port 1-65535')
+    return output_dir, int(period * 1e9), exclude, live_port, live_host
 
 
 def _run(node, stop):
     """Record into the bag named by the parameters; return the exit status."""
     log = node.get_logger()
+    live = None
     try:
-        output_dir, period_ns, exclude = _parameters(node)
+        output_dir, period_ns, exclude, live_port, live_host = _parameters(node)
+        if live_port >= 0:
+            live = LiveView(live_port, live_host)
         writer = BagWriter(output_dir)
     except (ValueError, OSError) as error:
         log.error(f'cannot record: {error}')
+        if live is not None:
+            live.close()
         return 1
     with writer:
         log.info(f'recording every topic into {writer.directory}'
                  + (f' except {", ".join(exclude)}' if exclude else ''))
-        Recorder(node, writer, exclude).record(stop, period_ns)
+        if live is not None:
+            log.info(f'{LIVE_VIEW_AT} {live.url} (Foxglove: Open connection, Foxglove '
+                     f'WebSocket)')
+        try:
+            Recorder(node, writer if live is None else Sinks(writer, live),
+                     exclude).record(stop, period_ns)
+        finally:
+            if live is not None:
+                live.close()
     counts = writer.topic_counts()
     log.info(f'recorded {sum(counts.values())} messages into {writer.directory}: '
              + ', '.join(f'{topic} {count}' for topic, count in counts.items()))
