@@ -87,9 +87,10 @@ def test_shorthands_and_defaults_fill_every_field():
     assert checked['motors_saturated']['value'] is False
     assert checked['motors_saturated']['after'] is None
     for kind in SCHEMA:  # every kind describes itself in one line
-        required = {name: [0.0, 0.0, 0.0] if name == 'position' else
-                    (['LANDED'] if name == 'sequence' else (1 if name in ('rotor', 'count') else
-                                                            (True if name == 'value' else 1.0)))
+        special = {'position': [0.0, 0.0, 0.0], 'sequence': ['LANDED'], 'rotor': 1,
+                   'count': 1, 'value': True, 'points': [[0.0, 0.0, 0.0]],
+                   'toward': [0.0, 0.0], 'box': [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]}
+        required = {name: special.get(name, 1.0)
                     for name, (_, _, default) in SCHEMA[kind].items()
                     if default is not None and not isinstance(default, (float, str))}
         line = describe(kind, check_success({kind: required})[kind])
@@ -266,3 +267,38 @@ def test_law_switches_compare_each_transient_with_the_steady_errors_around_it():
         'wanted 3'
     held, detail = judged(at=(4.0, 6.5))  # b flies 2.5 s: less than two windows
     assert not held and detail.startswith('cannot be judged: a law flies less than twice')
+
+
+def along_x(yaw=0.0):
+    """Decoded /sim/ground_truth of a vehicle flying (0, 0, 1) -> (2, 0, 1) at 0.5 m/s in 4 s,
+    heading ``yaw`` [rad], then hovering 1 s."""
+    messages = []
+    for ti in np.arange(0.0, 5.0, DT):
+        message = pose(ti, 1.0)
+        message.pose.pose.position.x = min(2.0, 0.5 * ti)
+        message.pose.pose.orientation = N(w=math.cos(yaw / 2), x=0.0, y=0.0,
+                                          z=math.sin(yaw / 2))
+        message.twist = N(twist=N(linear=N(x=0.5 if ti < 4.0 else 0.0, y=0.0, z=0.0)))
+        messages.append(message)
+    return {'/sim/ground_truth': messages}, {'crashed': False}
+
+
+def test_waypoints_heading_and_inside_judge_the_path_flown():
+    def judged(success, yaw=0.0):
+        return {kind: (held, detail) for kind, held, detail in
+                evaluate(check_success(success), *along_x(yaw))}
+    good = judged({'waypoints': {'points': [[0, 0, 1], [1, 0, 1], [2, 0, 1]], 'tolerance': 0.05},
+                   'heading': {'toward': [10.0, 0.0], 'within': 5.0},
+                   'inside': {'box': [-1, -1, 0, 3, 1, 2]}})
+    assert all(held for held, _ in good.values()), good
+    assert 'waypoint 1 at 1.90 s' in good['waypoints'][1]  # 0.05 m before it
+    bad = judged({'waypoints': {'points': [[2, 0, 1], [0, 0, 1]], 'tolerance': 0.05},
+                  'heading': {'toward': [0.0, 10.0], 'within': 5.0},
+                  'inside': {'box': [-1, -1, 0, 1.5, 1, 2]}})
+    assert not any(held for held, _ in bad.values()), bad
+    assert 'waypoint 1 [0, 0, 1] never within 0.05 m' in bad['waypoints'][1]
+    assert '0.500 m outside the box' in bad['inside'][1]
+    assert not judged({'heading': {'toward': [10.0, 0.0], 'within': 5.0}}, yaw=0.2)[
+        'heading'][0]  # 11.5 deg off while moving
+    still = judged({'heading': {'toward': [10.0, 0.0], 'within': 5.0, 'moving_above': 1.0}})
+    assert not still['heading'][0] and 'never moved faster than 1 m/s' in still['heading'][1]

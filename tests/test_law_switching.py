@@ -1,10 +1,11 @@
 """Scheduled parameter changes and mid-air law switching (issue 20, items 2 and 3).
 
 ``law_switching`` is flown once as the library has it: a circle flown by linear feedback,
-switched at 8 s to quaternion backstepping and at 16 s to nested saturation by set_parameter
+switched at 6 s to quaternion backstepping and at 12 s to nested saturation by set_parameter
 events; the bag must show each switch at the step stamped t, no bump (its criterion), and the
 change logged and announced. A 2 s wind hover switches the observer's compensation on by a
-scheduled change at 1 s. The refusals of bad set_parameter events are in test_run_refusals.
+scheduled change at 1 s. Bad set_parameter events are refused by the checks `qt run` makes
+before anything starts (in-process here; test_run_refusals has the command's exit 2).
 """
 import json
 
@@ -13,9 +14,11 @@ import yaml
 
 from conftest import ROOT, qt_run
 from qt_bringup.bag_reader import read_messages
+from qt_bringup.run_parameters import check_parameters, run_parameters
+from qt_bringup.scenario import ScenarioError, load_scenario
 from qt_common.conventions import stamp_to_ns
 
-SWITCHES = {8_000_000_000: 'quaternion_backstepping', 16_000_000_000: 'nested_saturation'}
+SWITCHES = {6_000_000_000: 'quaternion_backstepping', 12_000_000_000: 'nested_saturation'}
 ENABLED_AT = 1_000_000_000  # [ns] the observer's scheduled change
 
 
@@ -49,8 +52,8 @@ def test_each_law_takes_over_at_the_step_stamped_t(switching):
 def test_each_change_is_logged_and_announced(switching):
     messages = switching[2]
     logged = [r.msg for r in messages['/rosout'] if r.name == 'controller']
-    assert 'law linear_feedback -> quaternion_backstepping from the step at 8.000 s' in logged
-    assert 'law quaternion_backstepping -> nested_saturation from the step at 16.000 s' in logged
+    assert 'law linear_feedback -> quaternion_backstepping from the step at 6.000 s' in logged
+    assert 'law quaternion_backstepping -> nested_saturation from the step at 12.000 s' in logged
     announced = [p.value.string_value for e in messages['/parameter_events']
                  if e.node == '/controller' for p in e.changed_parameters if p.name == 'law']
     assert announced == list(SWITCHES.values())
@@ -87,3 +90,34 @@ def test_a_scheduled_change_takes_effect_at_the_step_stamped_t(observer_switched
     assert all(values == (0.0, 0.0, 0.0) for stamp, values in compensation
                if stamp < ENABLED_AT)
     assert any(any(values) for stamp, values in compensation if stamp >= ENABLED_AT)
+
+
+CHANGE = {'t': 5.0, 'kind': 'set_parameter', 'node': 'controller', 'name': 'law',
+          'value': 'quaternion_backstepping'}
+
+
+@pytest.mark.parametrize('change, named', [
+    ({}, None),
+    ({'node': 'plant'}, "node 'plant' is not one the run starts that takes scheduled changes "
+                        "(allocator, controller, observer)"),
+    ({'name': 'lwa'}, "controller: no parameter 'lwa' (did you mean 'law'?)"),
+    ({'node': 'allocator', 'name': 'mode', 'value': 'clip'}, "'mode' is read at start only"),
+    ({'node': 'observer', 'name': 'enabled', 'value': 'yes'}, "expected bool, got 'yes'"),
+    ({'value': 'ibvs'}, 'ibvs reads target/track'),
+    ({'value': 'pid'}, "'pid' is not accepted; it accepts one of 'linear_feedback'"),
+    ({'t': 99.0}, 't = 99 s is after the run ends'),
+    ({'t': -1.0}, 't = -1.0 must be a time >= 0'),
+    ({'vector': [1, 2, 3]}, 'needs exactly the fields kind, name, node, t, value'),
+])
+def test_a_bad_set_parameter_event_is_refused_before_start(tmp_path, change, named):
+    with open(f'{ROOT}/src/qt_bringup/scenarios/ch5_loe40_hover.yaml', encoding='utf-8') as f:
+        scenario = yaml.safe_load(f)
+    scenario['events'].append(dict(CHANGE, **change))
+    path = tmp_path / 'scenario.yaml'
+    path.write_text(yaml.safe_dump(scenario))
+    if named is None:  # the event as it is: accepted
+        check_parameters(run_parameters(load_scenario(str(path)), {}))
+        return
+    with pytest.raises(ScenarioError) as error:
+        check_parameters(run_parameters(load_scenario(str(path)), {}))
+    assert named in str(error.value)

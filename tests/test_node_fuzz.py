@@ -44,6 +44,10 @@ NODES = {
     'tracker': ('qt_vision', 'tracker', ['-p', 'lockstep:=false'],
                 {'camera/image_raw': Image, 'camera/camera_info': CameraInfo},
                 {'target/track': TargetTrack}),
+    'teleop': ('qt_planner', 'teleop', [], {'operator/pose': PoseStamped, 'odom': Odometry},
+               {'reference': TrajectorySetpoint, 'operator/phantom': PoseStamped}),
+    'operator': ('qt_planner', 'operator', [], {'odom': Odometry},
+                 {'operator/pose': PoseStamped}),
     'plant': ('qt_sim', 'plant', ['-p', 'command_timeout:=600.0'],
               {'motors/command': MotorCommand, 'sim/events': SimEvent},
               {'odom': Odometry, 'sim/status': SimStatus}),
@@ -95,8 +99,9 @@ def test_random_inputs_never_kill_a_node_nor_make_it_publish_garbage(ros_node, s
     assert process.poll() is None, process.communicate()[0][-3000:]
     for topic, messages in published.items():
         # the replanner publishes nothing until it has a valid plan, which random states need
-        # not give
-        assert messages or name == 'replanner', f'{name} published nothing on {topic}'
+        # not give; teleop nothing for a pose or odom without a unit quaternion (nearly all)
+        assert messages or name in ('replanner', 'teleop'), \
+            f'{name} published nothing on {topic}'
         for msg in messages:
             assert all(math.isfinite(v) for v in finite_numbers(msg)), (topic, msg)
     for command in published.get('motors/command', []):

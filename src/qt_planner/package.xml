@@ -11,6 +11,7 @@
   <exec_depend>qt_common</exec_depend>
   <exec_depend>qt_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-qpsolvers</exec_depend>

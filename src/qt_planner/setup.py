@@ -20,5 +20,7 @@ setup(
     description='Reference generators (set-point sequences) and the MPC trajectory replanner.',
     license='Apache-2.0',
     entry_points={'console_scripts': ['reference = qt_planner.nodes.reference:main',
-                                     'replanner = qt_planner.nodes.replanner:main']},
+                                     'replanner = qt_planner.nodes.replanner:main',
+                                     'operator = qt_planner.nodes.operator:main',
+                                     'teleop = qt_planner.nodes.teleop:main']},
 )

@@ -19,6 +19,8 @@
   node list | topic list [-t] | topic echo TOPIC [--once] [--field F] | topic hz TOPIC
   param list NODE | param get NODE NAME | param set NODE NAME VALUE   [--domain D]
                         ros2-like tools on a running graph (qt_bringup.live)
+  teleop [--domain D] [--step M] [--turn DEG] [--start X Y Z]
+                        DrEAM at the keyboard: move the virtual drone, see the phantom
   bag info BAG          a bag's duration, topics, types and counts
   bag play BAG [--rate R] [--topics T ...] [--clock] [--live [PORT]] [--domain D]
                         publish a bag's messages again (recorded QoS, pace and stamps)
@@ -390,6 +392,20 @@ def main(argv=None):
     fixtures = sub.add_parser('fixtures', help='list the replay fixtures, or regenerate them')
     fixtures.add_argument('action', nargs='?', choices=('list', 'regenerate'), default='list')
     fixtures.add_argument('names', nargs='*', metavar='NAME', help='fixtures (default: all)')
+    keys = sub.add_parser('teleop', help='DrEAM operator at the keyboard: the virtual drone on '
+                                         'operator/pose, the phantom shown (a --realtime run '
+                                         'with the teleop node)')
+    keys.add_argument('--domain', type=int, help='ROS domain of the graph (default: '
+                                                 'ROS_DOMAIN_ID, or the only run going)')
+    keys.add_argument('--rate', type=float, default=100.0, help='poses per second (100)')
+    keys.add_argument('--step', type=float, default=0.1, help='metres per key press (0.1)')
+    keys.add_argument('--turn', type=float, default=10.0, help='degrees per key press (10)')
+    keys.add_argument('--start', type=float, nargs=3, default=(0.0, 0.0, 1.0),
+                      metavar=('X', 'Y', 'Z'), help='where the virtual drone starts, real frame')
+    keys.add_argument('--heading', type=float, default=0.0, help='its heading [deg] (0)')
+    keys.add_argument('--scene', type=float, nargs=6, metavar='B',
+                      help="the scene box (4.40) as the teleop node's scene parameter "
+                           '(virtual frame; default: its default)')
     sub.add_parser('help', help='this help')
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ['test']:
@@ -434,6 +450,11 @@ def main(argv=None):
             except BrokenPipeError:  # `| head`: the reader has what it wanted
                 os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
                 return 0
+        if args.command == 'teleop':
+            from qt_bringup.teleop_keys import teleop
+            if not (args.rate > 0 and args.step > 0 and args.turn > 0):
+                raise ScenarioError('--rate, --step and --turn must be > 0')
+            return teleop(args)
         if args.command == 'replay':
             return run_replay(args)
         if args.command == 'fixtures':

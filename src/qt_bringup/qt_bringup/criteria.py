@@ -17,6 +17,8 @@ import numpy as np
 
 from qt_bringup.bag_reader import first_detection, horizontal_distance, odometry_positions
 from qt_bringup.bag_reader import stamps, state_messages, tilts_deg
+from qt_bringup.metrics import euler_from_quaternions, wrap_angle
+from qt_common.geofence import Geofence
 
 MODE_NAMES = ('SAFE', 'EMERGENCY', 'SAFE_ZONE', 'LANDING', 'LANDED')  # qt_msgs/SupervisorState
 
@@ -86,6 +88,13 @@ SCHEMA = {
                                REQUIRED),
                      'window': (lambda v: _number(v) and v > 0, 'a number > 0 [s]', 2.0),
                      'margin': (_non_negative, 'a number >= 0 [m]', 0.05)},
+    'waypoints': {'points': (lambda v: isinstance(v, list) and v and all(
+                      _numbers(3)(p) for p in v), 'a list of [x, y, z] [m]', REQUIRED),
+                  'tolerance': (_non_negative, 'a number >= 0 [m]', REQUIRED)},
+    'heading': {'toward': (_numbers(2), '[x, y] [m]', REQUIRED),
+                'within': (_non_negative, 'a number >= 0 [deg]', REQUIRED),
+                'moving_above': (_non_negative, 'a number >= 0 [m/s]', 0.1)},
+    'inside': {'box': (_numbers(6), '[x1, y1, z1, x2, y2, z2] [m]', REQUIRED)},
 }
 COMMON = {'source': (lambda v: isinstance(v, str), 'a string', 'ours'),
           'expect': (lambda v: v in ('pass', 'fail'), 'pass or fail', 'pass')}
@@ -175,6 +184,12 @@ def describe(kind, spec):
                                   f'in the {s["window"]:g} s after each within '
                                   f'{s["margin"]:g} m of the larger steady error of the two '
                                   'laws',
+        'waypoints': lambda s: f'reaches {len(s["points"])} waypoints in order, each within '
+                               f'{s["tolerance"]:g} m',
+        'heading': lambda s: f'heading within {s["within"]:g} deg of the bearing to '
+                             f'{s["toward"]} while moving faster than '
+                             f'{s["moving_above"]:g} m/s',
+        'inside': lambda s: f'stays inside the box {s["box"]}',
     }[kind](spec)
     expected = ' (expected to fail)' if spec['expect'] == 'fail' else ''
     return f'{text}{expected} [{spec["source"]}]'
@@ -435,8 +450,56 @@ def _law_switches(spec, messages, figures, start):
     return held, '; '.join(lines)
 
 
+def _waypoints(spec, messages, figures, start):
+    t, position = odometry_positions(_states(messages))
+    since, lines = 0, []
+    for n, point in enumerate(spec['points']):
+        distance = np.linalg.norm(position[since:] - np.array(point), axis=1)
+        close = np.flatnonzero(distance <= spec['tolerance'])
+        if not close.size:
+            nearest = float(distance.min()) if distance.size else math.inf
+            return False, '; '.join(lines + [f'waypoint {n} {point} never within '
+                                              f'{spec["tolerance"]:g} m (nearest {nearest:.3f} '
+                                              f'm)'])
+        since += int(close[0])
+        lines.append(f'waypoint {n} at {t[since]:.2f} s')
+    return True, '; '.join(lines)
+
+
+def _headings(states):
+    """(yaw [rad], horizontal speed [m/s]) of decoded nav_msgs/Odometry messages."""
+    yaw = euler_from_quaternions([(m.pose.pose.orientation.w, m.pose.pose.orientation.x,
+                                   m.pose.pose.orientation.y, m.pose.pose.orientation.z)
+                                  for m in states])[:, 2]
+    speed = np.hypot([m.twist.twist.linear.x for m in states],
+                     [m.twist.twist.linear.y for m in states])
+    return yaw, speed
+
+
+def _heading(spec, messages, figures, start):
+    states = _states(messages)
+    t, position = odometry_positions(states)
+    yaw, speed = _headings(states)
+    bearing = np.arctan2(spec['toward'][1] - position[:, 1], spec['toward'][0] - position[:, 0])
+    error = np.degrees(np.abs(wrap_angle(yaw - bearing)))[speed > spec['moving_above']]
+    if not error.size:
+        raise _Missing(f'the vehicle never moved faster than {spec["moving_above"]:g} m/s')
+    worst = float(error.max())
+    return worst <= spec['within'], (f'largest heading error while moving: {worst:.1f} deg '
+                                     f'(limit {spec["within"]:g} deg, {error.size} samples)')
+
+
+def _inside(spec, messages, figures, start):
+    _, position = odometry_positions(_states(messages))
+    box = Geofence.from_flat(spec['box'])
+    worst = max((box.distance_outside(p) for p in position), default=0.0)
+    return worst == 0.0, ('inside the box throughout' if worst == 0.0 else
+                          f'{worst:.3f} m outside the box at most')
+
+
 _JUDGES = {'no_crash': _no_crash, 'max_position_error': _max_position_error,
            'max_altitude_loss': _max_altitude_loss, 'rmse': _rmse, 'reach': _reach,
            'modes': _modes, 'touchdown': _touchdown, 'fault_named': _fault_named,
            'motors_saturated': _motors_saturated, 'target_detected': _target_detected,
-           'target_distance': _target_distance, 'law_switches': _law_switches}
+           'target_distance': _target_distance, 'law_switches': _law_switches,
+           'waypoints': _waypoints, 'heading': _heading, 'inside': _inside}

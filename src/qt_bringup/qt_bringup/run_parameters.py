@@ -75,7 +75,8 @@ def _discovery_off():
 GRAPH_PARAMETERS = (('observer', 'supervise'), ('allocator', 'use_observer'),
                     ('controller', 'use_supervisor'), ('plant', 'control_rate'),
                     ('plant', 'camera.rate'), ('controller', 'track_period_steps'),
-                    ('replanner', 'target_source'), ('replanner', 'target_period_steps'))
+                    ('replanner', 'target_source'), ('replanner', 'target_period_steps'),
+                    ('operator', 'period_steps'), ('controller', 'reference_period_steps'))
 
 
 def check_graph(values):
@@ -83,7 +84,8 @@ def check_graph(values):
     them) contradict each other: the allocator follows a supervising observer (in its
     emergency modes it gives up yaw and assumes the faulty rotor's loss) while the controller
     ignores the supervisor and still holds a heading and the nominal reference; a reader of
-    the tracker's tracks waits for them at another period than the camera's frames."""
+    the tracker's tracks waits for them at another period than the camera's frames; the
+    controller waits for the teleop's references at another period than the operator's."""
     if (values.get(('observer', 'supervise')) and values.get(('allocator', 'use_observer'))
             and values.get(('controller', 'use_supervisor')) is False):
         raise ScenarioError(
@@ -103,6 +105,13 @@ def check_graph(values):
                     f'{node}.{name} = {values[(node, name)]} steps, but the camera gives a '
                     f'frame every {frame} steps (plant.control_rate / plant.camera.rate); a '
                     f'track it waits for would never come: set {node}.{name}: {frame}')
+    operator = values.get(('operator', 'period_steps'))
+    waits = values.get(('controller', 'reference_period_steps'), operator)
+    if operator is not None and waits != operator:
+        raise ScenarioError(
+            f'controller.reference_period_steps = {waits}, but the operator (through teleop) '
+            f'gives a reference every {operator} steps (operator.period_steps): set '
+            f'controller.reference_period_steps: {operator}')
 
 
 @contextlib.contextmanager

@@ -21,6 +21,8 @@ NODES = {
     'observer': ('qt_observer', 'observer'),
     'tracker': ('qt_vision', 'tracker'),
     'replanner': ('qt_planner', 'replanner'),
+    'operator': ('qt_planner', 'operator'),
+    'teleop': ('qt_planner', 'teleop'),
 }
 FIELDS = {'description', 'duration', 'seed', 'vehicle', 'preset', 'control_rate',
           'initial_state', 'setpoints', 'path', 'events', 'target', 'wind', 'sensors', 'geofence',
@@ -164,8 +166,8 @@ def load_scenario(name_or_path):
         scenario['success'] = check_success(scenario['success'])
     except CriteriaError as error:
         raise ScenarioError(f'{path}: {error}')
-    if not scenario['setpoints']:
-        raise ScenarioError(f'{path}: needs at least one set-point')
+    if not scenario['setpoints'] and 'reference' in scenario['nodes']:
+        raise ScenarioError(f'{path}: the reference node needs at least one set-point')
     try:
         scenario['events'], scenario['parameter_changes'] = split_events(scenario)
     except ValueError as error:
@@ -229,6 +231,8 @@ def node_parameters(scenario, realtime=False):
         'observer': {'vehicle': vehicle, 'control_rate': rate, 'lockstep': lockstep},
         'tracker': {'lockstep': lockstep},
         'replanner': {'control_rate': rate, 'lockstep': lockstep, 'path': path},
+        'operator': {'control_rate': rate},
+        'teleop': {'control_rate': rate},
     }
     fence = scenario['geofence']
     if fence:  # (4.40): the reference generators clamp into it, the supervisor lands outside

@@ -58,6 +58,17 @@ def fill_odometry(msg, state, child_frame=BODY_FRAME):
     return msg
 
 
+def fill_pose_stamped(msg, stamp, frame_id, position, quaternion):
+    """Write a pose into a geometry_msgs/PoseStamped ``msg`` (``stamp`` [ns], ``quaternion``
+    (w, x, y, z)), return it."""
+    ns_to_stamp(stamp, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    p = msg.pose.position
+    p.x, p.y, p.z = (float(c) for c in position)
+    quaternion_to_ros(quaternion, msg.pose.orientation)
+    return msg
+
+
 def is_finite_state(state):
     """True when every number of ``state`` is finite."""
     return all(math.isfinite(c) for part in state[1:] for c in part)
