@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from conftest import ROOT, qt_run, spin_until
+from conftest import ROOT, qt_run
 from qt_bringup.bag_reader import read_messages
 from qt_common.conventions import stamp_to_ns
 from qt_planner.dream import Q_REAL_FROM_VIRTUAL, rotate
@@ -69,52 +69,53 @@ def test_an_operator_out_of_step_with_the_controller_is_refused():
             ['controller.reference_period_steps=1'])))
 
 
-def test_keys_at_a_terminal_move_the_virtual_drone_and_show_the_phantom(ros_node):
-    """`qt teleop` in a pseudo-terminal: 'w' moves the virtual drone 0.5 m along the real x
-    (its pose on operator/pose), a phantom published is shown, 'x' quits with status 0."""
-    from geometry_msgs.msg import PoseStamped
-    from qt_common import qos
-    node, executor = ros_node
-    poses = []
-    node.create_subscription(PoseStamped, 'operator/pose', poses.append, qos.LOCKSTEP)
-    phantom = node.create_publisher(PoseStamped, 'operator/phantom', qos.LOCKSTEP)
+def test_keys_at_a_terminal_fly_the_vehicle_and_show_its_phantom(tmp_path):
+    """`qt teleop` in a pseudo-terminal on dream_keyboard flown in real time: four presses of
+    'w' (0.25 m each) carry the virtual drone from S (-1, -1, 1) to (0, -1, 1), the vehicle
+    follows, the screen shows its phantom on the way and the scene's bounds, 'x' quits."""
+    out = tmp_path / 'run'
+    run = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'run', 'dream_keyboard',
+                            '--realtime', '--out', str(out), '--set', 'plant.duration=9'],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     leader, follower = pty.openpty()
-    process = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'teleop', '--step',
-                                '0.5'], cwd=ROOT, stdin=follower, stdout=follower,
-                               stderr=subprocess.PIPE)
+    keys = subprocess.Popen([sys.executable, '-m', 'qt_bringup.cli', 'teleop', '--start', '-1',
+                             '-1', '1', '--heading', '-56.3', '--step', '0.25'], cwd=ROOT,
+                            stdin=follower, stdout=follower, stderr=subprocess.PIPE)
     os.close(follower)
     screen = b''
 
-    def read():
+    def read(seconds):
         nonlocal screen
-        while select.select([leader], [], [], 0.05)[0]:
-            try:
-                screen += os.read(leader, 65536)
-            except OSError:
-                return
-
-    def real_x():
-        p = poses[-1].pose.position
-        return rotate(Q_REAL_FROM_VIRTUAL, (p.x, p.y, p.z))[0]
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            if select.select([leader], [], [], 0.05)[0]:
+                try:
+                    screen += os.read(leader, 65536)
+                except OSError:
+                    return
     try:
-        assert spin_until(executor, lambda: poses), process.stderr
-        assert real_x() == pytest.approx(0.0)
-        os.write(leader, b'w')
-        assert spin_until(executor, lambda: abs(real_x() - 0.5) < 1e-9)
-        message = PoseStamped()
-        message.pose.position.x, message.pose.position.y, message.pose.position.z = 0.0, 1.0, 2.0
-        message.pose.orientation.w = 1.0
-        deadline = time.monotonic() + 10
-        while b'phantom        x  +2.00' not in screen and time.monotonic() < deadline:
-            phantom.publish(message)
-            executor.spin_once(timeout_sec=0.05)
-            read()
-        assert b'phantom        x  +2.00  y  +0.00  z  +1.00' in screen, screen[-600:]
-        assert b'scene (4.40)' in screen
+        deadline = time.monotonic() + 60
+        while b'phantom        x  -1.00' not in screen and time.monotonic() < deadline \
+                and run.poll() is None:
+            read(0.2)  # the run is up and its teleop node maps the vehicle back
+        for _ in range(4):
+            os.write(leader, b'w')
+            read(0.3)
+        read(2.0)
         os.write(leader, b'x')
-        assert process.wait(timeout=10) == 0
+        assert keys.wait(timeout=10) == 0
+        _, err = run.communicate(timeout=120)
     finally:
-        if process.poll() is None:
-            process.kill()
+        for process in (keys, run):
+            if process.poll() is None:
+                process.kill()
         os.close(leader)
-    assert not math.isnan(real_x())
+    assert run.returncode == 0, err[-3000:]
+    assert b'virtual drone  x  +0.00  y  -1.00  z  +1.00' in screen, screen[-800:]
+    assert b'scene (4.40)   x [-2, 2]  y [-2, 2]  z [0, 2.5] m' in screen
+    shown = {line.split()[2] for line in screen.decode(errors='replace').splitlines()
+             if line.startswith('\x1b[H\x1b[Jphantom') or line.startswith('phantom        x')}
+    assert len(shown) > 3, shown  # the phantom moved with the vehicle
+    final = read_messages(out / 'bag', ['/odom'])['/odom'][-1]  # no sensors: the true state
+    position = final.pose.pose.position
+    assert math.dist((position.x, position.y, position.z), (0.0, -1.0, 1.0)) < 0.1

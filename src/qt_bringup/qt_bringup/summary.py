@@ -40,8 +40,8 @@ def flight_figures(messages, events=()):
     # Errors are measured on the true state when the plant published it (noisy odom otherwise).
     odometry = state_messages(messages)
     setpoints = messages.get('/reference', [])
-    if odometry and setpoints:
-        t, error = position_errors(odometry, setpoints)
+    t, error = position_errors(odometry, setpoints) if odometry and setpoints else ((), ())
+    if len(t):  # none: no reference was in force at any state's stamp
         norm = np.linalg.norm(error, axis=1)
         figures['final_time'] = _round(t[-1])
         figures['final_position_error'] = _round(norm[-1])

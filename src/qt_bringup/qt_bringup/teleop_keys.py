@@ -3,8 +3,9 @@
 Keys move the virtual drone (qt_planner.dream.KeyboardOperator; named in the real frame):
 w/s forward/back in x, a/d in y, r/f up/down, q/e turn left/right, x (or Ctrl-C) to quit.
 Its pose goes out on ``operator/pose`` (geometry_msgs/PoseStamped, virtual frame) at
-``--rate`` Hz, stamped on the wall clock, for the ``teleop`` node of a run started with
-``--realtime``; the screen shows the virtual drone, the phantom (``operator/phantom``, the real
+``--rate`` Hz, stamped on the graph's clock (the latest ``/clock``, which the simulated plant
+publishes; the wall clock without one, as on a real vehicle), for the ``teleop`` node of a run
+started with ``--realtime``; the screen shows the virtual drone, the phantom (``operator/phantom``, the real
 drone as the teleop node maps it back) and the scene's bounds (4.40), both in real-frame terms.
 The graph is found as the other tools find it (``--domain``, ``ROS_DOMAIN_ID``, the only run).
 """
@@ -17,6 +18,7 @@ import time
 import tty
 
 from geometry_msgs.msg import PoseStamped
+from rosgraph_msgs.msg import Clock
 
 from qt_bringup.live import Graph, graph_domain
 from qt_common import qos
@@ -57,7 +59,10 @@ def teleop(args):
     teleoperation = Teleoperation(Geofence.from_flat(args.scene or SCENE))
     keys = KeyboardOperator(teleoperation, args.start, math.radians(args.heading), args.step,
                             math.radians(args.turn))
-    phantom = []
+    phantom, clock = [], []
+
+    def on_clock(msg):
+        clock[:] = [msg.clock.sec * 1_000_000_000 + msg.clock.nanosec]
 
     def on_phantom(msg):
         p = msg.pose.position
@@ -68,6 +73,7 @@ def teleop(args):
         publisher = graph.node.create_publisher(PoseStamped, 'operator/pose', qos.LOCKSTEP)
         graph.node.create_subscription(PoseStamped, 'operator/phantom', on_phantom,
                                        qos.LOCKSTEP)
+        graph.node.create_subscription(Clock, '/clock', on_clock, qos.CLOCK)
         try:
             if interactive:
                 tty.setcbreak(sys.stdin.fileno())
@@ -82,7 +88,7 @@ def teleop(args):
                 now = time.monotonic()
                 if now >= next_pose:
                     next_pose = now + period
-                    publish(publisher, keys)
+                    publish(publisher, keys, clock[0] if clock else time.time_ns())
                 graph.executor.spin_once(timeout_sec=0.0)
                 if now >= next_screen:
                     next_screen = now + 0.1
@@ -94,9 +100,8 @@ def teleop(args):
                 termios.tcsetattr(sys.stdin, termios.TCSADRAIN, saved)
 
 
-def publish(publisher, keys):
-    """The virtual drone's pose on operator/pose, stamped now (wall clock)."""
+def publish(publisher, keys, stamp):
+    """The virtual drone's pose on operator/pose, stamped ``stamp`` [ns]."""
     position, attitude = keys.pose()
-    publisher.publish(fill_pose_stamped(PoseStamped(), time.time_ns(), VIRTUAL_FRAME, position,
-                                        attitude))
+    publisher.publish(fill_pose_stamped(PoseStamped(), stamp, VIRTUAL_FRAME, position, attitude))
 
