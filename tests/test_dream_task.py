@@ -69,6 +69,7 @@ def test_an_operator_out_of_step_with_the_controller_is_refused():
             ['controller.reference_period_steps=1'])))
 
 
+@pytest.mark.alone  # on the wall clock
 def test_keys_at_a_terminal_fly_the_vehicle_and_show_its_phantom(tmp_path):
     """`qt teleop` in a pseudo-terminal on dream_keyboard flown in real time: four presses of
     'w' (0.25 m each) carry the virtual drone from S (-1, -1, 1) to (0, -1, 1), the vehicle

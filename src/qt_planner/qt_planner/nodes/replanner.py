@@ -236,6 +236,8 @@ class Replanner(LockstepNode, Node):
                 plan = self.planner.plan(t, state, target=prediction)
             else:
                 plan = self.planner.plan(t, state, self.goal)  # checked when it arrived
+            if not (np.isfinite(plan.positions).all() and np.isfinite(plan.velocities).all()):
+                raise ValueError('the plan is not finite (a state or target too far off)')
         except ValueError as error:
             self.failed_steps += 1
             self.get_logger().error(f'replan at t = {t:.3f} s failed: {error}; keeping the last '
@@ -264,7 +266,8 @@ class Replanner(LockstepNode, Node):
             self.get_logger().info(f'target acquired at t = {track.stamp / 1e9:.3f} s')
 
     def target_now(self, stamp, msg):
-        """The target at t_k, predicted at constant velocity from its stamp, or None."""
+        """The target at t_k, predicted at constant velocity from its stamp, or None (none yet);
+        ValueError when it is not finite."""
         if msg is None:
             self.get_logger().warn('no target/odom yet: planning toward the goal',
                                    throttle_duration_sec=1.0)
@@ -272,6 +275,9 @@ class Replanner(LockstepNode, Node):
         target = state_from_odometry(msg)  # its velocity in map
         dt = (stamp - target.stamp) / 1e9
         position = np.asarray(target.position) + dt * np.asarray(target.velocity)
+        if not (np.isfinite(position).all() and np.isfinite(target.velocity).all()):
+            raise ValueError(f'target/odom is not finite: {target.position}, '
+                             f'{target.velocity}')
         return Target(tuple(position), tuple(target.velocity))
 
     # -- outputs -------------------------------------------------------------------------
