@@ -93,6 +93,7 @@ def test_played_into_a_controller_it_gives_back_the_recorded_commands(ros_node, 
 @pytest.mark.parametrize('arguments, named', [
     (['--topics', '/nope'], '/nope: not in the bag; it holds'),
     (['--rate', '0'], '--rate 0: the pace factor must be > 0'),
+    (['--live', '70000'], '--live 70000: a port is 1-65535'),
 ])
 def test_what_cannot_be_played_is_refused_naming_it(arguments, named):
     result = subprocess.run([sys.executable, '-m', 'qt_bringup.cli', 'bag', 'play', FIXTURE,

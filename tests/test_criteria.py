@@ -68,6 +68,7 @@ def judge(success, *args, **kwargs):
     ({'fault_named': {'rotor': 1, 'by': 1.0, 'loe': 1.5}}, 'success.fault_named.loe'),
     ({'rmse': {'below': -0.1}}, 'success.rmse.below'),
     ({'rmse': {1: 2, 'below': 0.1}}, "unknown field '1'"),
+    ({'inside': {'box': [0, 0, 0, 1, -1, 1]}}, 'each lower bound below its upper'),
 ])
 def test_bad_criteria_are_refused_naming_the_field(success, named):
     with pytest.raises(CriteriaError, match=named.replace('.', r'\.').replace('(', r'\(')):

@@ -55,18 +55,21 @@ def test_the_phantom_is_the_real_drone_in_the_virtual_frame(task):
         p = phantom.pose.position
         assert rotate(Q_REAL_FROM_VIRTUAL, (p.x, p.y, p.z)) == pytest.approx(
             (real.x, real.y, real.z))
-    assert not [r.msg for r in messages['/rosout'] if 'left the scene' in r.msg]
+    assert not [r.msg for r in messages['/rosout'] if 'outside the geofence' in r.msg]
 
 
 def test_an_operator_out_of_step_with_the_controller_is_refused():
-    """The controller would wait at every step for references that come every 5: `qt run`'s
-    checks refuse it before anything starts."""
+    """The controller would wait at every step for references that come every 5, or in
+    lockstep for a person's poses: `qt run`'s checks refuse both before anything starts."""
     from qt_bringup.bringup import parse_overrides
     from qt_bringup.run_parameters import check_parameters, run_parameters
     from qt_bringup.scenario import ScenarioError, load_scenario
     with pytest.raises(ScenarioError, match='operator.period_steps'):
         check_parameters(run_parameters(load_scenario('ch4_dream_task'), parse_overrides(
             ['controller.reference_period_steps=1'])))
+    with pytest.raises(ScenarioError, match='run it with --realtime'):  # poses from outside
+        run_parameters(load_scenario('dream_keyboard'), {})
+    run_parameters(load_scenario('dream_keyboard'), {}, realtime=True)
 
 
 @pytest.mark.alone  # on the wall clock

@@ -100,7 +100,7 @@ CHANGE = {'t': 5.0, 'kind': 'set_parameter', 'node': 'controller', 'name': 'law'
     ({}, None),
     ({'node': 'plant'}, "node 'plant' is not one the run starts that takes scheduled changes "
                         "(allocator, controller, observer)"),
-    ({'name': 'lwa'}, "controller: no parameter 'lwa' (did you mean 'law'?)"),
+    ({'name': 'lwa'}, "controller: no parameter 'lwa' of its own (did you mean 'law'?)"),
     ({'node': 'allocator', 'name': 'mode', 'value': 'clip'}, "'mode' is read at start only"),
     ({'node': 'observer', 'name': 'enabled', 'value': 'yes'}, "expected bool, got 'yes'"),
     ({'value': 'ibvs'}, 'ibvs reads target/track'),
@@ -108,6 +108,8 @@ CHANGE = {'t': 5.0, 'kind': 'set_parameter', 'node': 'controller', 'name': 'law'
     ({'t': 99.0}, 't = 99 s is after the run ends'),
     ({'t': -1.0}, 't = -1.0 must be a time >= 0'),
     ({'vector': [1, 2, 3]}, 'needs exactly the fields kind, name, node, t, value'),
+    ({'name': 'use_sim_time', 'value': False}, "no parameter 'use_sim_time' of its own"),
+    ({'node': 'observer', 'name': 'enabled', 'value': [1, 2.5]}, 'a non-empty list of one'),
 ])
 def test_a_bad_set_parameter_event_is_refused_before_start(tmp_path, change, named):
     with open(f'{ROOT}/src/qt_bringup/scenarios/ch5_loe40_hover.yaml', encoding='utf-8') as f:

@@ -41,7 +41,7 @@ def test_only_a_live_parameter_changes_and_its_own_refusal_is_given(ros_node):
     assert "'rate' is read at start only" in change_problem(node, 'rate', 250.0)
     assert 'changed at run time: gain' in change_problem(node, 'rate', 250.0)
     assert change_problem(node, 'gian', 1.0) == \
-        "test_probe: no parameter 'gian' (did you mean 'gain'?)"
+        "test_probe: no parameter 'gian' of its own (did you mean 'gain'?)"
     refused = node.set_parameters([Parameter('gain', value=2.0)])[0]
     assert not refused.successful and refused.reason == change_problem(node, 'gain', 2.0)
     assert node.set_parameters([Parameter('gain', value=1.5)])[0].successful

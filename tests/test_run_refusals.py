@@ -56,7 +56,7 @@ CASES = {
                                                "thesis"),
     'preset_option': ([], ['--preset', 'printed'], "preset 'printed' is unknown; presets: "),
     'set_parameter': ({'events': [dict(CHANGE, name='lwa')]}, [],
-                      "controller: no parameter 'lwa' (did you mean 'law'?)"),
+                      "controller: no parameter 'lwa' of its own (did you mean 'law'?)"),
     'preset_refused_by_the_law': ([], ['--preset', 'thesis', '--set',
                                        'controller.law=nested_saturation'],
                                   'violate a >= 2b >= 4c >= 8d of (3.15)-(3.19)'),

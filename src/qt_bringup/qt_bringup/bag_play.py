@@ -20,7 +20,7 @@ from rclpy.qos import ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 
 from qt_bringup.live import Graph, LiveError, bag_directory, graph_domain
-from qt_bringup.live_view import LiveView
+from qt_bringup.live_view import LiveView, port_problem
 from qt_bringup.msg_definitions import message_class, message_definition
 from qt_common.wire import header_stamp_ns
 
@@ -91,7 +91,7 @@ def play(node, kinds, messages, rate=1.0, clock=False, live=None, log=print):
         publishers[topic].publish(data)
         if live is not None:
             live.write(topic, data, log_time)
-        if clock_publisher is not None and kinds[topic][0] != 'rcl_interfaces/msg/Log':
+        if clock_publisher is not None:
             stamp = _header_stamp(kinds[topic][0], data)
             if stamp is not None and stamp > sim_time:
                 sim_time = stamp
@@ -138,6 +138,8 @@ def bag_play(args):
     directory = bag_directory(args.bag)
     kinds, messages = read_bag(directory, args.topics)
     domain = graph_domain(args.domain, idle=0)
+    if args.live is not None and port_problem(args.live, args.live_host):
+        raise LiveError(port_problem(args.live, args.live_host))
     live = None if args.live is None else LiveView(args.live, args.live_host)
     try:
         if live is not None:

@@ -19,7 +19,7 @@
   node list | topic list [-t] | topic echo TOPIC [--once] [--field F] | topic hz TOPIC
   param list NODE | param get NODE NAME | param set NODE NAME VALUE   [--domain D]
                         ros2-like tools on a running graph (qt_bringup.live)
-  teleop [--domain D] [--step M] [--turn DEG] [--start X Y Z]
+  teleop [--domain D] [--start X Y Z] [--heading DEG] [--step M] [--turn DEG] [--rate HZ]
                         DrEAM at the keyboard: move the virtual drone, see the phantom
   bag info BAG          a bag's duration, topics, types and counts
   bag play BAG [--rate R] [--topics T ...] [--clock] [--live [PORT]] [--domain D]

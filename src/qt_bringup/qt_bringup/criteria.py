@@ -18,6 +18,7 @@ import numpy as np
 from qt_bringup.bag_reader import first_detection, horizontal_distance, odometry_positions
 from qt_bringup.bag_reader import stamps, state_messages, tilts_deg
 from qt_bringup.metrics import euler_from_quaternions, wrap_angle
+from qt_common.conventions import rotation_matrix
 from qt_common.geofence import Geofence
 
 MODE_NAMES = ('SAFE', 'EMERGENCY', 'SAFE_ZONE', 'LANDING', 'LANDED')  # qt_msgs/SupervisorState
@@ -94,7 +95,9 @@ SCHEMA = {
     'heading': {'toward': (_numbers(2), '[x, y] [m]', REQUIRED),
                 'within': (_non_negative, 'a number >= 0 [deg]', REQUIRED),
                 'moving_above': (_non_negative, 'a number >= 0 [m/s]', 0.1)},
-    'inside': {'box': (_numbers(6), '[x1, y1, z1, x2, y2, z2] [m]', REQUIRED)},
+    'inside': {'box': (lambda v: _numbers(6)(v) and all(a < b for a, b in zip(v[:3], v[3:])),
+                       '[x1, y1, z1, x2, y2, z2] [m], each lower bound below its upper',
+                       REQUIRED)},
 }
 COMMON = {'source': (lambda v: isinstance(v, str), 'a string', 'ours'),
           'expect': (lambda v: v in ('pass', 'fail'), 'pass or fail', 'pass')}
@@ -467,13 +470,14 @@ def _waypoints(spec, messages, figures, start):
 
 
 def _headings(states):
-    """(yaw [rad], horizontal speed [m/s]) of decoded nav_msgs/Odometry messages."""
-    yaw = euler_from_quaternions([(m.pose.pose.orientation.w, m.pose.pose.orientation.x,
-                                   m.pose.pose.orientation.y, m.pose.pose.orientation.z)
-                                  for m in states])[:, 2]
-    speed = np.hypot([m.twist.twist.linear.x for m in states],
-                     [m.twist.twist.linear.y for m in states])
-    return yaw, speed
+    """(yaw [rad], horizontal speed [m/s] in map) of decoded nav_msgs/Odometry messages (their
+    twist is in the body frame)."""
+    quaternions = [(m.pose.pose.orientation.w, m.pose.pose.orientation.x,
+                    m.pose.pose.orientation.y, m.pose.pose.orientation.z) for m in states]
+    yaw = euler_from_quaternions(quaternions)[:, 2]
+    speed = [math.hypot(*(np.array(rotation_matrix(q)) @ (v.x, v.y, v.z))[:2])
+             for q, v in zip(quaternions, (m.twist.twist.linear for m in states))]
+    return yaw, np.array(speed)
 
 
 def _heading(spec, messages, figures, start):

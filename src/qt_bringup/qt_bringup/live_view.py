@@ -19,8 +19,8 @@ LOCALHOST = '127.0.0.1'
 def port_problem(port, host=LOCALHOST):
     """Why the live view cannot serve on ``host``:``port`` (checked before a run starts, so a
     taken port refuses the run instead of costing its recorder), or None."""
-    if not 0 <= port <= 65535:
-        return f'--live {port}: a port is 1-65535 (0: any free one)'
+    if not 1 <= port <= 65535:
+        return f'--live {port}: a port is 1-65535'
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
@@ -34,7 +34,8 @@ class LiveView:
     """A Foxglove WebSocket server with one channel per topic."""
 
     def __init__(self, port=DEFAULT_PORT, host=LOCALHOST, name='qt'):
-        """Serve on ``host``:``port`` (0: any free port, see :attr:`port`); OSError if taken."""
+        """Serve on ``host``:``port`` (0: any free port, see :attr:`port`: tests); OSError if
+        taken."""
         self.context = foxglove.Context()
         try:
             self.server = foxglove.start_server(name=name, host=host, port=port,

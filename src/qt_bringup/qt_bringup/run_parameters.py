@@ -24,8 +24,13 @@ from qt_bringup.scenario import NODES, ScenarioError, node_parameters
 
 def run_parameters(scenario, overrides, realtime=False):
     """{node: {parameter: value}}: the scenario's, then ``overrides`` ({node: {name: value}});
-    every node on simulated time; the reference ends where the plant does."""
+    every node on simulated time; the reference ends where the plant does. ScenarioError for a
+    lockstep run whose teleop node has no scripted operator."""
     parameters = node_parameters(scenario, realtime)
+    if 'teleop' in parameters and 'operator' not in parameters and not realtime:
+        raise ScenarioError('teleop without the scripted operator takes its poses from outside '
+                            '(./qt teleop, a VR system): run it with --realtime (in lockstep '
+                            'the controller would wait at every step for a pose)')
     for node, extra in overrides.items():
         if node not in parameters:
             raise ScenarioError(f'--set names node {node!r}, which this scenario does not run '

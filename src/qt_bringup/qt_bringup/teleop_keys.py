@@ -29,7 +29,7 @@ from qt_planner.dream import KeyboardOperator, Teleoperation, rotate, yaw_of
 from qt_planner.nodes.operator import VIRTUAL_FRAME
 from qt_planner.nodes.teleop import SCENE
 
-QUIT = ('x', '\x03')
+QUIT = 'x'  # Ctrl-C stays a signal in cbreak mode: `qt` exits 130, the terminal restored
 HELP = 'keys: w/s x+-  a/d y+-  r/f z+-  q/e turn  x quit'
 
 
@@ -82,7 +82,7 @@ def teleop(args):
                 ready, _, _ = select.select([sys.stdin], [], [], 0.005)
                 if ready:
                     key = os.read(sys.stdin.fileno(), 1).decode(errors='replace').lower()
-                    if key in QUIT or key == '':
+                    if key == QUIT or key == '':
                         return 0
                     keys.press(key)
                 now = time.monotonic()

@@ -179,10 +179,11 @@ def parse_parameter_schedule(entries):
             raise ValueError(f'change {n}: t = {t!r} must be a time >= 0 [s]')
         if not isinstance(name, str) or not name:
             raise ValueError(f'change {n}: name = {name!r} must be a parameter name')
-        if not (_scalar(value) or (isinstance(value, list) and value
-                                   and all(_scalar(v) for v in value))):
+        if not (_scalar(value) or (isinstance(value, list) and value and all(
+                _scalar(v) and type(v) is type(value[0]) for v in value))):
             raise ValueError(f'change {n}: value = {value!r} must be a finite number, a bool, '
-                             f'a string or a non-empty list of them')
+                             f'a string or a non-empty list of one of them (1.0, not 1, '
+                             f'among floats)')
         schedule.append((float(t), name, value))
     return sorted(schedule, key=lambda change: change[0])
 
@@ -199,13 +200,11 @@ def change_problem(node, name, value):
     """Why ``node`` refuses to change its parameter ``name`` to ``value`` at run time (the
     message a refused ``set_parameters`` gives), or None: only a declared live parameter
     changes, to a value it accepts."""
-    spec = _specs(node).get(name)
-    if spec is None:
-        if node.has_parameter(name):
-            return None  # not one of ours (use_sim_time): rclpy's rules apply
-        declared = sorted(node._parameters)
-        close = difflib.get_close_matches(name, declared, n=1)
-        return (f'{node.get_name()}: no parameter {name!r}'
+    specs = _specs(node)
+    spec = specs.get(name)
+    if spec is None:  # undeclared, or rclpy's own (use_sim_time: the node's clock)
+        close = difflib.get_close_matches(name, sorted(specs), n=1)
+        return (f'{node.get_name()}: no parameter {name!r} of its own'
                 + (f' (did you mean {close[0]!r}?)' if close else ''))
     problem = spec.problem(value)
     if problem:

@@ -12,7 +12,8 @@
   ros__parameters:
     vehicle: ardrone2
     law: linear_feedback       # may be changed in flight (not to or from ibvs): the new law
-                               # starts from the state at the next step
+                               # starts from the state at the next step (a scheduled change:
+                               # at the step stamped t)
     control_rate: 500.0        # [Hz]
     lockstep: true             # wait for the reference stamped t_k
     reference_period_steps: 1  # [steps] the reference comes every this many steps

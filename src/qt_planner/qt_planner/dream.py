@@ -61,11 +61,15 @@ class Teleoperation:
 
     def setpoint(self, virtual_position, virtual_attitude):
         """(real position [m] (4.38), real heading [rad], whether the virtual drone was bounded)
-        of the virtual drone's pose."""
+        of the virtual drone's pose, bounded first (4.40)."""
         bounded, outside = self.bound(virtual_position)
+        return (*self.map(bounded, virtual_attitude), outside)
+
+    def map(self, virtual_position, virtual_attitude):
+        """(real position [m] (4.38), real heading [rad]) of a virtual pose, as it is."""
         attitude = quaternion_multiply(quaternion_multiply(self.q, virtual_attitude),
                                        conjugate(self.q))
-        return rotate(self.q, bounded), yaw_of(attitude), outside
+        return rotate(self.q, virtual_position), yaw_of(attitude)
 
     def velocity(self, virtual_velocity):
         """The virtual drone's velocity in the real frame [m/s] (the feed-forward of (4.36))."""

@@ -3,8 +3,8 @@
 Parameters: ``output_dir`` (the bag directory to create; required, must not exist),
 ``discovery_period`` [s] (how often the graph is searched for new topics), ``exclude_topics``
 (fully qualified names not to record), ``live_port`` (-1, the default: none; else every
-recorded message is also served there on a Foxglove WebSocket, qt_bringup.live_view; 0: any
-free port) and ``live_host`` (127.0.0.1).
+recorded message is also served there on a Foxglove WebSocket, qt_bringup.live_view) and
+``live_host`` (127.0.0.1).
 
 Like ``ros2 bag record --all``, it subscribes to each topic that has a publisher once it
 appears, requesting what all its publishers offer (reliable only if all are reliable,
@@ -35,7 +35,6 @@ from qt_bringup.live_view import LOCALHOST, LiveView, Sinks
 from qt_bringup.msg_definitions import message_class, message_definition, type_hash
 from qt_common.node_main import DELIVERED, StopRequest, end_if_stuck
 
-LIVE_VIEW_AT = 'live view at'  # the log line that gives the live view's address
 READER_DEPTH = 5000
 MAX_WAIT_NS = 100_000_000      # bounds how long a signal waits to be seen
 # After a take the recorder sleeps this long, so that it wakes once per batch of messages, not
@@ -213,7 +212,7 @@ def _run(node, stop):
         log.info(f'recording every topic into {writer.directory}'
                  + (f' except {", ".join(exclude)}' if exclude else ''))
         if live is not None:
-            log.info(f'{LIVE_VIEW_AT} {live.url} (Foxglove: Open connection, Foxglove '
+            log.info(f'live view at {live.url} (Foxglove: Open connection, Foxglove '
                      f'WebSocket)')
         try:
             Recorder(node, writer if live is None else Sinks(writer, live),

@@ -30,8 +30,9 @@ computes step k in parallel). When it carries an override (the emergency modes o
 torque. In yaw-rate mode (yaw given up, the vehicle spins) ``emergency_law`` =
 ``thrust_direction`` flies the override with :class:`qt_control.thrust_direction.
 ThrustDirectionFeedback` ((5.3)'s gains on the thrust direction: the Euler-angle laws lose
-a spinning vehicle), with the ``linear_feedback.*`` gains when that is the law, else the
-linear_feedback preset (controller.yaml); ``nominal`` keeps the law flying.
+a spinning vehicle), with the ``linear_feedback.*`` gains when the node starts with that law,
+else the linear_feedback preset (controller.yaml), whatever law it switches to later;
+``nominal`` keeps the law flying.
 """
 import dataclasses
 import math

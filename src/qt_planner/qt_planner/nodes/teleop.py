@@ -13,7 +13,8 @@ this reference; ``reference_period_steps`` = the operator's period). Each
 drone mapped into the virtual frame ((4.39), corrected in docs/ERRATA.md), on
 ``operator/phantom`` for the operator's display (100 Hz at 500 Hz). A virtual drone outside
 the scene is logged once per excursion; a pose or odometry that is not finite or has no unit
-quaternion is refused with an error.
+quaternion is refused with an error (for a refused pose the last reference is sent again,
+at rest, with the pose's stamp: a lockstep controller waits for one).
 """
 import math
 
@@ -23,7 +24,7 @@ from rclpy.node import Node
 
 from qt_common import qos, wire
 from qt_common.conventions import WORLD_FRAME, ns_to_stamp, quaternion_from_ros, stamp_to_ns
-from qt_common.geofence import Geofence
+from qt_common.geofence import ClampedSetpoints, Geofence, excursion_message
 from qt_common.lockstep import step_period_ns
 from qt_common.node_main import main_for
 from qt_common.params import ParameterError, declare, declare_vector
@@ -58,8 +59,9 @@ class Teleop(Node):
         except ValueError as error:
             raise ParameterError(f'teleop: {error}')
         self.step_ns = step_period_ns(control_rate)
-        self.previous = None  # (stamp [ns], bounded virtual position, real heading)
-        self.outside = False
+        # (stamp [ns], bounded virtual position, real heading, virtual attitude) of the last pose
+        self.previous = None
+        self.clamped = ClampedSetpoints(self.core.scene)
         self.last_phantom = None
         self.reference_pub = wire.Publisher(self, TrajectorySetpoint, 'reference', qos.LIVELY)
         self.phantom_pub = wire.Publisher(self, PoseStamped, 'operator/phantom', qos.LOCKSTEP)
@@ -72,13 +74,15 @@ class Teleop(Node):
         virtual = (p.x, p.y, p.z)
         attitude = quaternion_from_ros(pose.pose.orientation)
         if not self.valid('operator/pose', virtual, attitude):
+            if self.previous is not None:  # the controller waits for this step's reference
+                self.publish(stamp, self.core.map(self.previous[1], self.previous[3])[0],
+                             (0.0, 0.0, 0.0), self.previous[2], 0.0)
             return
-        position, heading, outside = self.core.setpoint(virtual, attitude)
-        if outside != self.outside:
-            self.outside = outside
-            self.get_logger().warn(f'the virtual drone {"left" if outside else "is back in"} '
-                                   f'the scene (4.40) at {stamp / 1e9:.3f} s: {virtual}')
-        bounded, _ = self.core.bound(virtual)
+        bounded, change = self.clamped.clamp(virtual)
+        message = excursion_message(change, stamp, virtual, bounded)
+        if message:
+            self.get_logger().warn(f'the virtual drone: {message}')
+        position, heading = self.core.map(bounded, attitude)
         velocity, yaw_rate = (0.0, 0.0, 0.0), 0.0
         if self.previous is not None and stamp > self.previous[0]:
             dt = (stamp - self.previous[0]) / 1e9
@@ -89,7 +93,11 @@ class Teleop(Node):
                 velocity = tuple(v * self.max_speed / speed for v in velocity)
             yaw_rate = math.remainder(heading - self.previous[2], 2 * math.pi) / dt
             yaw_rate = max(-self.max_yaw_rate, min(self.max_yaw_rate, yaw_rate))
-        self.previous = (stamp, bounded, heading)
+        self.previous = (stamp, bounded, heading, attitude)
+        self.publish(stamp, position, velocity, heading, yaw_rate)
+
+    def publish(self, stamp, position, velocity, heading, yaw_rate):
+        """The reference stamped ``stamp`` [ns] (real frame)."""
         msg = self.reference_pub.new()
         ns_to_stamp(stamp, msg.header.stamp)
         msg.header.frame_id = WORLD_FRAME
