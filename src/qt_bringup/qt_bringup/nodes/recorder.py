@@ -3,8 +3,9 @@
 Parameters: ``output_dir`` (the bag directory to create; required, must not exist),
 ``discovery_period`` [s] (how often the graph is searched for new topics), ``exclude_topics``
 (fully qualified names not to record), ``live_port`` (-1, the default: none; else every
-recorded message is also served there on a Foxglove WebSocket, qt_bringup.live_view) and
-``live_host`` (127.0.0.1).
+recorded message is also served there on a Foxglove WebSocket, qt_bringup.live_view; 0: any
+free port, the address is in the log; ``qt run --live`` gives a port) and ``live_host``
+(127.0.0.1).
 
 Like ``ros2 bag record --all``, it subscribes to each topic that has a publisher once it
 appears, requesting what all its publishers offer (reliable only if all are reliable,
