@@ -81,6 +81,7 @@ def play(node, kinds, messages, rate=1.0, clock=False, live=None, log=print):
         from rosgraph_msgs.msg import Clock
         from qt_common import qos
         clock_publisher = node.create_publisher(Clock, CLOCK, qos.CLOCK)
+    stamped = {topic: _has_header(type_name) for topic, (type_name, _) in kinds.items()}
     _wait_for_matches(node, publishers.values())
     sim_time = -1
     start_wall, start_log = time.monotonic_ns(), messages[0][0] if messages else 0
@@ -91,9 +92,9 @@ def play(node, kinds, messages, rate=1.0, clock=False, live=None, log=print):
         publishers[topic].publish(data)
         if live is not None:
             live.write(topic, data, log_time)
-        if clock_publisher is not None:
-            stamp = _header_stamp(kinds[topic][0], data)
-            if stamp is not None and stamp > sim_time:
+        if clock_publisher is not None and stamped[topic]:
+            stamp = header_stamp_ns(data)
+            if stamp > sim_time:
                 sim_time = stamp
                 message = Clock()
                 message.clock.sec, message.clock.nanosec = divmod(stamp, 1_000_000_000)
@@ -123,12 +124,10 @@ def _wait_for_matches(node, publishers, timeout=MATCH_TIMEOUT):
         time.sleep(0.01)
 
 
-def _header_stamp(type_name, data):
-    """The header stamp [ns] of a message whose first field is a std_msgs/Header, else None."""
-    first = message_class(type_name).get_fields_and_field_types()
-    if next(iter(first.values()), None) != 'std_msgs/Header':
-        return None
-    return header_stamp_ns(data)
+def _has_header(type_name):
+    """Whether the first field of messages of ``type_name`` is a std_msgs/Header."""
+    fields = message_class(type_name).get_fields_and_field_types()
+    return next(iter(fields.values()), None) == 'std_msgs/Header'
 
 
 def bag_play(args):

@@ -25,7 +25,7 @@ from qt_common import qos
 from qt_common.conventions import quaternion_from_ros
 from qt_common.geofence import Geofence
 from qt_common.state import fill_pose_stamped
-from qt_planner.dream import KeyboardOperator, Teleoperation, rotate, yaw_of
+from qt_planner.dream import KeyboardOperator, Teleoperation
 from qt_planner.nodes.operator import VIRTUAL_FRAME
 from qt_planner.nodes.teleop import SCENE
 
@@ -43,11 +43,9 @@ def screen(keys, phantom):
     if phantom is None:
         lines.append('phantom        (no operator/phantom yet: is a teleop node running?)')
     else:
-        position, attitude = phantom  # virtual frame: back into the real one
-        shown = rotate(teleoperation.q, position)
-        yaw = math.degrees(yaw_of((attitude[0], *rotate(teleoperation.q, attitude[1:]))))
+        shown, yaw = teleoperation.map(*phantom)  # virtual frame: back into the real one
         lines.append(f'phantom        x {shown[0]:+6.2f}  y {shown[1]:+6.2f}  '
-                     f'z {shown[2]:+6.2f} m  heading {yaw:+7.1f} deg')
+                     f'z {shown[2]:+6.2f} m  heading {math.degrees(yaw):+7.1f} deg')
     lines.append(f'scene (4.40)   x [{box.low[0]:g}, {box.high[0]:g}]  y [{box.low[1]:g}, '
                  f'{box.high[1]:g}]  z [{box.low[2]:g}, {box.high[2]:g}] m')
     lines.append(HELP)

@@ -210,7 +210,7 @@ def change_problem(node, name, value):
     if problem:
         return spec.message(node, value, problem)
     if not spec.live:
-        live = sorted(s.name for s in node._checked_parameter_specs.values() if s.live)
+        live = sorted(s.name for s in specs.values() if s.live)
         return (f'{node.get_name()}: parameter {name!r} is read at start only: restart the '
                 f'node with the new value (changed at run time: {", ".join(live) or "none"})')
     if spec.refuse is not None:

@@ -27,9 +27,14 @@ def conjugate(q):
     return (w, -x, -y, -z)
 
 
+def transform(q, p):
+    """q (x) p (x) q^*: the quaternion ``p`` (w, x, y, z) seen through the unit ``q``."""
+    return quaternion_multiply(quaternion_multiply(q, p), conjugate(q))
+
+
 def rotate(q, v):
     """q (x) v (x) q^* of a vector ``v`` by the unit quaternion ``q`` (w, x, y, z)."""
-    return quaternion_multiply(quaternion_multiply(q, (0.0, *v)), conjugate(q))[1:]
+    return transform(q, (0.0, *v))[1:]
 
 
 def check_mapping(q):
@@ -67,9 +72,7 @@ class Teleoperation:
 
     def map(self, virtual_position, virtual_attitude):
         """(real position [m] (4.38), real heading [rad]) of a virtual pose, as it is."""
-        attitude = quaternion_multiply(quaternion_multiply(self.q, virtual_attitude),
-                                       conjugate(self.q))
-        return rotate(self.q, virtual_position), yaw_of(attitude)
+        return rotate(self.q, virtual_position), yaw_of(transform(self.q, virtual_attitude))
 
     def velocity(self, virtual_velocity):
         """The virtual drone's velocity in the real frame [m/s] (the feed-forward of (4.36))."""
@@ -79,8 +82,7 @@ class Teleoperation:
         """(position, attitude) of the phantom drone in the virtual frame: (4.39) applied to
         the real drone's odometry (ERRATA)."""
         q = conjugate(self.q)
-        return rotate(q, real_position), quaternion_multiply(quaternion_multiply(q, real_attitude),
-                                                             self.q)
+        return rotate(q, real_position), transform(q, real_attitude)
 
     def real_box(self):
         """The scene's box in the real frame (an axis-aligned box when q_{r<-v} permutes the
@@ -98,7 +100,7 @@ def virtual_attitude(heading, q_real_from_virtual=Q_REAL_FROM_VIRTUAL):
     (4.37))."""
     q = q_real_from_virtual
     yaw = (math.cos(heading / 2.0), 0.0, 0.0, math.sin(heading / 2.0))
-    return quaternion_multiply(quaternion_multiply(conjugate(q), yaw), q)
+    return transform(conjugate(q), yaw)
 
 
 class ScriptedOperator:

@@ -59,7 +59,7 @@ class Teleop(Node):
         except ValueError as error:
             raise ParameterError(f'teleop: {error}')
         self.step_ns = step_period_ns(control_rate)
-        # (stamp [ns], bounded virtual position, real heading, virtual attitude) of the last pose
+        # (stamp [ns], bounded virtual position, real heading, real position) of the last pose
         self.previous = None
         self.clamped = ClampedSetpoints(self.core.scene)
         self.last_phantom = None
@@ -75,8 +75,7 @@ class Teleop(Node):
         attitude = quaternion_from_ros(pose.pose.orientation)
         if not self.valid('operator/pose', virtual, attitude):
             if self.previous is not None:  # the controller waits for this step's reference
-                self.publish(stamp, self.core.map(self.previous[1], self.previous[3])[0],
-                             (0.0, 0.0, 0.0), self.previous[2], 0.0)
+                self.publish(stamp, self.previous[3], (0.0, 0.0, 0.0), self.previous[2], 0.0)
             return
         bounded, change = self.clamped.clamp(virtual)
         message = excursion_message(change, stamp, virtual, bounded)
@@ -93,7 +92,7 @@ class Teleop(Node):
                 velocity = tuple(v * self.max_speed / speed for v in velocity)
             yaw_rate = math.remainder(heading - self.previous[2], 2 * math.pi) / dt
             yaw_rate = max(-self.max_yaw_rate, min(self.max_yaw_rate, yaw_rate))
-        self.previous = (stamp, bounded, heading, attitude)
+        self.previous = (stamp, bounded, heading, position)
         self.publish(stamp, position, velocity, heading, yaw_rate)
 
     def publish(self, stamp, position, velocity, heading, yaw_rate):
